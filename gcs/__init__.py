@@ -1,0 +1,3 @@
+"""Ground-control station for multi-UAV photovoltaic plant inspection."""
+
+__version__ = "0.1.0"

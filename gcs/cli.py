@@ -1,0 +1,43 @@
+"""``gcs`` command line. Each subcommand lives in a module of ``gcs.commands`` that exposes
+``register(subparsers)``; errors of the :mod:`gcs.errors` hierarchy print one line, never a
+traceback (exit 2 for bad input, 1 otherwise)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from gcs import __version__
+from gcs.errors import GCSError
+
+# Modules that add subcommands; add yours here.
+COMMAND_MODULES = [
+    "gcs.commands.plan",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="gcs", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"gcs {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GCSError as exc:
+        print(f"gcs {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"gcs {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

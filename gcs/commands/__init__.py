@@ -1,0 +1,1 @@
+"""Subcommands of the ``gcs`` CLI (one module each, ``register(subparsers)``)."""

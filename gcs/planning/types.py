@@ -1,0 +1,139 @@
+"""Planning inputs and outputs. Local ENU metres (x east, y north) throughout."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from shapely.geometry import Polygon
+
+PATTERNS = ("spiral", "boustrophedon")
+ASSIGNERS = ("binpat", "exact")
+SPIRAL_FINISHES = ("none", "close", "core")
+ORDERS = ("christofides", "exact")
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How to plan. ``spiral_finish='none'`` is the paper's Algorithm 2 as printed (coverage
+    incomplete); ``core`` also flies the centre, which is what an inspection needs."""
+
+    pattern: str = "spiral"
+    assigner: str = "binpat"
+    spiral_finish: str = "core"
+    order: str = "christofides"
+    wp_spacing: float | None = None  # densification of the global route (m); None = lane width
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "pattern": self.pattern,
+            "assigner": self.assigner,
+            "spiral_finish": self.spiral_finish,
+            "order": self.order,
+            "wp_spacing": self.wp_spacing,
+        }
+
+
+@dataclass(frozen=True)
+class Origin:
+    """WGS84 origin of the local frame (degrees, metres)."""
+
+    lat: float
+    lon: float
+    alt: float = 0.0
+
+
+@dataclass(frozen=True)
+class UAV:
+    id: str
+    start: Point
+
+
+@dataclass(frozen=True)
+class Region:
+    """A PV block: exterior ring without the closing point, counter-clockwise, no holes."""
+
+    id: str
+    polygon: tuple[Point, ...]
+    shape: Polygon = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "shape", Polygon(self.polygon))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    lane_width: float
+    uavs: tuple[UAV, ...]
+    regions: tuple[Region, ...]
+    origin: Origin | None = None
+    options: PlanOptions = PlanOptions()
+
+
+@dataclass
+class UAVPlan:
+    """One UAV's share. ``cost = transit + length`` (paper Eq. 10): ``transit`` is the straight
+    leg from ``start`` to ``waypoints[0]``, ``length`` the length of the waypoint polyline."""
+
+    id: str
+    start: Point
+    cost: float
+    transit: float
+    length: float
+    waypoints: list[Point]
+    share: tuple[float, float] | None  # arc-length interval of the global route, None = idle
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "start": list(self.start),
+            "cost": self.cost,
+            "transit": self.transit,
+            "length": self.length,
+            "share": list(self.share) if self.share is not None else None,
+            "waypoints": [list(p) for p in self.waypoints],
+        }
+
+
+@dataclass
+class Plan:
+    pattern: str
+    assigner: str
+    spiral_finish: str
+    lane_width: float
+    order: list[str]
+    uavs: list[UAVPlan]
+    cost: float  # C = max_k c^k (Eq. 11), metres
+    cv: float  # Eq. 12, percent, population SD
+    lower_bound: float  # proven lower bound on C for the scenario (PAPER_NOTES 4.4)
+    split_lower_bound: float  # optimal contiguous split of this route (C*_split)
+    total_length: float  # length of the global route (coverage + transit between regions)
+    coverage: dict[str, float]  # covered fraction per region id
+    elapsed_ms: float
+    region_paths: dict[str, list[Point]] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)  # assigner figures (weights, evaluations)
+    origin: Origin | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "pattern": self.pattern,
+            "assigner": self.assigner,
+            "spiral_finish": self.spiral_finish,
+            "lane_width": self.lane_width,
+            "order": list(self.order),
+            "uavs": [u.to_dict() for u in self.uavs],
+            "cost": self.cost,
+            "cv": self.cv,
+            "lower_bound": self.lower_bound,
+            "split_lower_bound": self.split_lower_bound,
+            "total_length": self.total_length,
+            "coverage": dict(self.coverage),
+            "elapsed_ms": self.elapsed_ms,
+            "region_paths": {k: [list(p) for p in v] for k, v in self.region_paths.items()},
+            "info": dict(self.info),
+        }
+        if self.origin is not None:
+            d["origin"] = {"lat": self.origin.lat, "lon": self.origin.lon, "alt": self.origin.alt}
+        return d
