@@ -1,0 +1,103 @@
+"""A group of vehicles advanced together on one backend: the inner loop of :class:`Fleet`.
+
+With the scalar backend a group is one vehicle of plain floats; with the vector backend it
+is N vehicles whose every component is an (N,) array. One physics step is: controller ->
+inverse mixer (rotor limits) -> optional motor lag -> RK4 of the rigid body with rotor speeds
+and wind held -> ground contact; every ``wind_every`` steps the wind and the battery update.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .battery import Battery
+from .controller import make_controller
+from .dynamics import constants, forces, ground_contact_scalar, ground_contact_vector, mix, rk4
+from .wind import Wind
+
+
+class VehicleGroup:
+    """State, controller, wind and battery of the vehicles ``ids`` (see module doc)."""
+
+    def __init__(
+        self, ids, params, controller, winds, seed, dt, backend, battery, gains, wind_every=10
+    ):
+        self.ids = list(ids)
+        self.n = n = len(self.ids)
+        self.B, self.p, self.dt = backend, params, dt
+        self.scalar = backend.name == "scalar"
+        self.c = constants(params)
+        self.alpha = math.exp(-dt / params.motor_tau) if params.motor_tau > 0 else 0.0
+        zero = (lambda: 0.0) if self.scalar else (lambda: np.zeros(n))
+        self.s = [zero() for _ in range(12)]
+        self.w = [zero() for _ in range(4)]
+        self.ref = [zero() for _ in range(11)]
+        self.enabled = zero()
+        self.grounded = True if self.scalar else np.ones(n, dtype=bool)
+        self.ctrl = make_controller(controller, n, params, backend, dt, gains)
+        self.ctrl.hold = 1.0 if self.scalar else np.ones(n)
+        self.wind_every = wind_every
+        self.wind = Wind(winds, self.ids, seed, backend, wind_every * dt)
+        self.wv = list(self.wind.mean())
+        self.battery = Battery(n, backend, battery)
+        self.p_acc = zero()
+        self.k = 0
+        self.steps = 0
+
+    # -- per-vehicle access (j: index in the group, None for a scalar group) --
+    def get(self, comps, j) -> tuple[float, ...]:
+        if j is None:
+            return tuple(float(v) for v in comps)
+        return tuple(float(v[j]) for v in comps)
+
+    def put(self, comps, j, values) -> None:
+        for k, v in enumerate(values):
+            if j is None:
+                comps[k] = float(v)
+            else:
+                comps[k][j] = v
+
+    def set_scalar(self, name, j, value) -> None:
+        if j is None:
+            setattr(self, name, value)
+        else:
+            getattr(self, name)[j] = value
+
+    def run(self, n_steps: int) -> None:
+        """Advance every vehicle of the group by ``n_steps`` physics steps."""
+        B, c, h, ctrl = self.B, self.c, self.dt, self.ctrl
+        contact = ground_contact_scalar if self.scalar else ground_contact_vector
+        alpha, every = self.alpha, self.wind_every
+        s, ref, en = self.s, self.ref, self.enabled
+        w1, w2, w3, w4 = self.w
+        wx, wy, wz = self.wv
+        p_acc, k = self.p_acc, self.k
+        for _ in range(n_steps):
+            c1, c2, c3, c4 = mix(*ctrl.compute(s, ref), c, B)
+            if alpha:
+                w1 = c1 * en + (w1 - c1 * en) * alpha
+                w2 = c2 * en + (w2 - c2 * en) * alpha
+                w3 = c3 * en + (w3 - c3 * en) * alpha
+                w4 = c4 * en + (w4 - c4 * en) * alpha
+            else:
+                w1, w2, w3, w4 = c1 * en, c2 * en, c3 * en, c4 * en
+            u1, u2, u3, u4, omr = forces(w1, w2, w3, w4, c)
+            new = rk4(s, u1, u2, u3, u4, omr, wx, wy, wz, c, B, h)
+            s, g = contact(s, new)
+            if self.scalar:
+                ctrl.hold = 1.0 if g else 0.0
+            else:
+                ctrl.hold = g.astype(float)
+            p_acc = p_acc + (w1 * w1 * w1 + w2 * w2 * w2 + w3 * w3 * w3 + w4 * w4 * w4)
+            k += 1
+            self.steps += 1
+            if k == every:
+                t = self.steps * h
+                wx, wy, wz = self.wind.update(t, s[2], s[3], s[4], s[5])
+                self.battery.update(c.d * p_acc / k, k * h)
+                p_acc, k = 0.0 * p_acc, 0
+        self.s, self.w, self.wv = s, [w1, w2, w3, w4], [wx, wy, wz]
+        self.p_acc, self.k = p_acc, k
+        self.grounded = ctrl.hold > 0.5
