@@ -1,0 +1,177 @@
+"""``gcs plan`` (scenario -> plan in JSON, GeoJSON, QGC .plan or WPL) and ``gcs demo``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from gcs.errors import PlanningError
+from gcs.planning.types import ASSIGNERS, ORDERS, PATTERNS, SPIRAL_FINISHES
+
+OUTPUT_FORMATS = ("json", "geojson", "plan", "waypoints")
+
+
+def add_plan_options(p: argparse.ArgumentParser) -> None:
+    """The planning options shared by every command that plans."""
+    p.add_argument("--pattern", choices=PATTERNS, help="coverage pattern (default: spiral)")
+    p.add_argument("--assigner", choices=ASSIGNERS, help="route split (default: binpat)")
+    p.add_argument(
+        "--spiral-finish",
+        choices=SPIRAL_FINISHES,
+        help="centre of the spiral: none (paper), close, core (default)",
+    )
+    p.add_argument("--order", choices=ORDERS, help="visit order (default: christofides)")
+    p.add_argument("--lane-width", type=float, help="lane width in metres (overrides the file)")
+    p.add_argument("--wp-spacing", type=float, help="route densification in metres")
+
+
+def plan_overrides(args: argparse.Namespace) -> dict:
+    keys = ("pattern", "assigner", "spiral_finish", "order", "lane_width", "wp_spacing")
+    return {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a coverage mission for a scenario",
+        description="Plan a multi-UAV coverage mission. SCENARIO is a scenario "
+        "JSON (local metres), a GeoJSON FeatureCollection or a KML file.",
+    )
+    p.add_argument("scenario", help="scenario file (.json, .geojson, .kml, .kmz) or - for stdin")
+    add_plan_options(p)
+    p.add_argument(
+        "--format",
+        choices=OUTPUT_FORMATS,
+        default="json",
+        help="json: the plan; geojson: paths in WGS84; plan: QGroundControl .plan "
+        "per UAV; waypoints: QGC WPL 110 per UAV",
+    )
+    p.add_argument(
+        "--out",
+        help="output file (json, geojson) or file prefix / directory "
+        "(plan, waypoints: one file per UAV); default stdout",
+    )
+    p.add_argument("--plot", help="also draw the plan to this PNG")
+    p.add_argument(
+        "--altitude",
+        type=float,
+        default=20.0,
+        help="flight altitude of the first UAV (m above home; each next +5 m)",
+    )
+    p.set_defaults(func=run_plan)
+
+    d = sub.add_parser(
+        "demo",
+        help="plan a demo mission over a real PV plant",
+        description="Plan a 3-UAV mission over one of the bundled real plants "
+        "(OpenStreetMap, ODbL) and write the plan, its plot and exports.",
+    )
+    d.add_argument("--plant", default="Binsted", help="plant name or 1-based index")
+    d.add_argument("--uavs", type=int, default=3)
+    d.add_argument("--out", default="demo_out", help="output directory")
+    add_plan_options(d)
+    d.set_defaults(func=run_demo)
+
+
+def _load(args):
+    from gcs.scenario_io import load_scenario
+
+    overrides = plan_overrides(args)
+    if args.scenario == "-":
+        return load_scenario(sys.stdin.buffer.read(), overrides=overrides)
+    return load_scenario(Path(args.scenario), overrides=overrides)
+
+
+def _write_outputs(scenario, plan, fmt: str, out: str | None, altitude: float) -> list[Path]:
+    from gcs import export
+
+    if fmt == "json":
+        text = json.dumps(plan.to_dict(), indent=2)
+        return _emit(text, out)
+    if fmt == "geojson":
+        return _emit(json.dumps(export.to_geojson(plan, scenario), indent=2), out)
+    if plan.origin is None:
+        raise PlanningError(
+            f"--format {fmt} needs WGS84 coordinates: give the scenario an "
+            "origin {lat, lon} (or use GeoJSON/KML input)",
+            field="origin",
+        )
+    files = (
+        export.to_qgc_plans(plan, altitude=altitude)
+        if fmt == "plan"
+        else export.to_waypoints(plan, altitude=altitude)
+    )
+    ext = ".plan" if fmt == "plan" else ".waypoints"
+    if out is None:
+        if fmt == "plan":
+            return _emit(json.dumps(files, indent=2), None)
+        raise PlanningError("--format waypoints writes one file per UAV: give --out PREFIX")
+    written = []
+    base = Path(out)
+    for uav_id, content in files.items():
+        if base.is_dir() or out.endswith("/"):
+            base.mkdir(parents=True, exist_ok=True)
+            target = base / f"{uav_id}{ext}"
+        else:
+            target = base.with_name(f"{base.name}-{uav_id}{ext}")
+        text = content if isinstance(content, str) else json.dumps(content, indent=2)
+        target.write_text(text)
+        written.append(target)
+    return written
+
+
+def _emit(text: str, out: str | None) -> list[Path]:
+    if out is None:
+        sys.stdout.write(text + "\n")
+        return []
+    Path(out).write_text(text + "\n")
+    return [Path(out)]
+
+
+def run_plan(args) -> int:
+    from gcs.planning.planner import plan as make_plan
+
+    scenario = _load(args)
+    plan = make_plan(scenario)
+    written = _write_outputs(scenario, plan, args.format, args.out, args.altitude)
+    if args.plot:
+        from gcs.plot import plot_plan
+
+        plot_plan(scenario, plan, args.plot)
+        written.append(Path(args.plot))
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def run_demo(args) -> int:
+    from gcs.planning.planner import plan as make_plan
+    from gcs.plot import plot_plan
+    from gcs.scenario_io import plant_scenario
+
+    opts = {k: v for k, v in plan_overrides(args).items() if k != "lane_width"}
+    scenario = plant_scenario(
+        args.plant, n_uavs=args.uavs, lane_width=args.lane_width or 5.0, options=opts
+    )
+    plan = make_plan(scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_outputs(scenario, plan, "json", str(out / "plan.json"), 20.0)
+    _write_outputs(scenario, plan, "geojson", str(out / "plan.geojson"), 20.0)
+    _write_outputs(scenario, plan, "plan", str(out) + "/", 20.0)
+    plot_plan(scenario, plan, out / "plan.png")
+    print(
+        f"demo: {len(scenario.regions)} regions, {len(plan.uavs)} UAVs, pattern {plan.pattern}, "
+        f"assigner {plan.assigner}"
+    )
+    print(f"  order      {' -> '.join(plan.order)}")
+    for u in plan.uavs:
+        print(f"  {u.id:<8} cost {u.cost:8.1f} m  ({len(u.waypoints)} waypoints)")
+    print(
+        f"  C = {plan.cost:.1f} m, CV = {plan.cv:.2f} %, lower bound {plan.lower_bound:.1f} m, "
+        f"min coverage {min(plan.coverage.values()) * 100:.2f} %, {plan.elapsed_ms:.0f} ms"
+    )
+    print(f"  wrote {out}/plan.json, plan.geojson, plan.png and one QGC .plan per UAV")
+    return 0

@@ -1,0 +1,29 @@
+"""Coverage patterns: one module each, one signature.
+
+``cover(region, lane_width, prev_centroid, prev_point, spiral_finish) -> (m, 2) waypoints``:
+``prev_centroid`` is the previous region's centroid (the UAVs' centroid for the first region),
+``prev_point`` the last point of the route so far (the same centroid for the first region).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from gcs.planning.patterns.boustrophedon import boustrophedon
+from gcs.planning.patterns.spiral import spiral
+
+Pattern = Callable[[Polygon, float, np.ndarray, np.ndarray, str], np.ndarray]
+
+
+def _spiral(region, lane_width, prev_centroid, prev_point, spiral_finish):
+    return spiral(region, lane_width, prev_centroid, prev_point, spiral_finish)
+
+
+def _boustrophedon(region, lane_width, prev_centroid, prev_point, spiral_finish):
+    return boustrophedon(region, lane_width, prev_point)
+
+
+PATTERNS: dict[str, Pattern] = {"spiral": _spiral, "boustrophedon": _boustrophedon}

@@ -1,0 +1,148 @@
+"""``plan(scenario) -> Plan``: order the regions, cover each, split the route among the UAVs.
+
+Steps (PAPER_NOTES 2): UAV centroid -> visit order (Christofides) -> a coverage path per region
+(spiral or back-and-forth; each starts from where the previous one left off) -> the global route
+(region paths joined by straight transit legs, densified to ``wp_spacing`` so cuts can fall inside
+lanes) -> the assigner's split -> per-UAV waypoints, costs (Eqs. 10-12), bounds and the measured
+coverage.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from gcs.errors import PlanningError
+from gcs.planning.assign.costs import cv as coefficient_of_variation
+from gcs.planning.assign.costs import share_costs
+from gcs.planning.assign.exact import optimal_split_cost
+from gcs.planning.assign.registry import get_assigner
+from gcs.planning.bounds import lower_bound
+from gcs.planning.coverage import coverage_fractions
+from gcs.planning.geometry import uav_centroid
+from gcs.planning.order import visit_order
+from gcs.planning.patterns import PATTERNS
+from gcs.planning.route import Route, densify, polyline_length
+from gcs.planning.types import Plan, PlanOptions, Scenario, UAVPlan
+
+
+def build_route(scenario: Scenario) -> tuple[list[int], list[np.ndarray], Route]:
+    """Visit order (region indices), the coverage path of each region in that order, and the
+    densified global route."""
+    opts = scenario.options
+    l = scenario.lane_width
+    starts = np.array([u.start for u in scenario.uavs], dtype=float)
+    c_u = uav_centroid(starts)
+    polys = [r.shape for r in scenario.regions]
+    centroids = np.array([p.centroid.coords[0] for p in polys])
+    order = visit_order(c_u, centroids, opts.order)
+    try:
+        pattern = PATTERNS[opts.pattern]
+    except KeyError:
+        raise PlanningError(f"unknown pattern {opts.pattern!r}", field="options.pattern") from None
+    prev_centroid, prev_point = c_u, c_u
+    paths = []
+    for idx in order:
+        path = np.asarray(pattern(polys[idx], l, prev_centroid, prev_point, opts.spiral_finish))
+        paths.append(path)
+        prev_centroid, prev_point = centroids[idx], path[-1]
+
+    pts, labels = [], []
+    for idx, path in zip(order, paths, strict=True):
+        if pts:
+            labels.append(-1)  # transit leg from the previous region's last point
+        pts.extend(path)
+        labels.extend([idx] * (len(path) - 1))
+    coarse = np.asarray(pts)
+    seg_label = np.asarray(labels, dtype=int)
+    spacing = opts.wp_spacing or l
+    dense, origin = densify(coarse, spacing)
+    # Each dense segment inherits the label of the coarse segment it lies on.
+    if len(coarse) > 1:
+        coarse_of_dense = np.maximum.accumulate(np.where(origin >= 0, origin, 0))[:-1]
+        dense_labels = seg_label[np.minimum(coarse_of_dense, len(seg_label) - 1)]
+    else:
+        dense_labels = np.zeros(0, dtype=int)
+    return order, paths, Route.from_points(dense, dense_labels, corner=origin >= 0)
+
+
+def plan(scenario: Scenario) -> Plan:
+    """Plan a mission. Raises PlanningError for options the planner does not know."""
+    t0 = time.perf_counter()
+    opts: PlanOptions = scenario.options
+    starts = np.array([u.start for u in scenario.uavs], dtype=float)
+    order, paths, route = build_route(scenario)
+    assignment = get_assigner(opts.assigner)(route, starts)
+    costs = share_costs(route, starts, assignment.shares)
+    uavs = []
+    for u, (uav, share) in enumerate(zip(scenario.uavs, assignment.shares, strict=True)):
+        if share is None:
+            uavs.append(UAVPlan(uav.id, tuple(uav.start), 0.0, 0.0, 0.0, [], None))
+            continue
+        a, b = share
+        wps = route.cut(a, b, corners_only=True)
+        transit = float(np.linalg.norm(np.asarray(uav.start) - wps[0]))
+        uavs.append(
+            UAVPlan(
+                id=uav.id,
+                start=tuple(uav.start),
+                cost=float(costs[u]),
+                transit=transit,
+                length=polyline_length(wps),
+                waypoints=[(float(x), float(y)) for x, y in wps],
+                share=(float(a), float(b)),
+            )
+        )
+    elapsed_ms = (time.perf_counter() - t0) * 1e3
+
+    polys = {r.id: r.shape for r in scenario.regions}
+    flown = [np.asarray(u.waypoints) for u in uavs if u.waypoints]
+    coverage = coverage_fractions(polys, flown, scenario.lane_width)
+    bounds = lower_bound(list(polys.values()), starts, scenario.lane_width)
+    split_lb = (
+        float(assignment.info["cost"])
+        if opts.assigner == "exact"
+        else optimal_split_cost(route, starts)
+    )
+    info = {k: _jsonable(v) for k, v in assignment.info.items()}
+    info.update(
+        lower_bound_total=bounds["total"],
+        coverage_lower_bound=bounds["coverage"],
+        transit_lower_bound=bounds["transit"],
+        route_points=len(route.points),
+        analysis_ms=(time.perf_counter() - t0) * 1e3 - elapsed_ms,
+    )
+    ids = [r.id for r in scenario.regions]
+    return Plan(
+        pattern=opts.pattern,
+        assigner=opts.assigner,
+        spiral_finish=opts.spiral_finish,
+        lane_width=scenario.lane_width,
+        order=[ids[i] for i in order],
+        uavs=uavs,
+        cost=float(costs.max()) if len(costs) else 0.0,
+        cv=float(coefficient_of_variation(costs)),
+        lower_bound=float(bounds["lower_bound"]),
+        split_lower_bound=split_lb,
+        total_length=route.length,
+        coverage=coverage,
+        elapsed_ms=elapsed_ms,
+        region_paths={
+            ids[i]: [(float(x), float(y)) for x, y in p] for i, p in zip(order, paths, strict=True)
+        },
+        info=info,
+        origin=scenario.origin,
+    )
+
+
+def _jsonable(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    return v
