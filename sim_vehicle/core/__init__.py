@@ -27,8 +27,10 @@ API::
 
     # Algorithm 1: waypoint polyline + cruise speed -> smoothed time-parametrised reference
     tf = TrajectoryFollower(waypoints=[(x0, y0, z0), ...], speed=2.0, t0=fleet.t)
-    fleet.set_reference(i, tf.reference_at(fleet.t))   # every step or every few steps
-    tf.done(fleet.t)                                   # reference settled at the last point
+    fleet.follow(i, tf)           # fastest: the fleet pulls tf's reference at every step
+    fleet.set_reference(i, tf.reference_at(fleet.t))   # or push it yourself (detaches tf)
+    tf.done(fleet.t)              # past the last stamp and the reference settled at the end
+    tf = TrajectoryFollower.goto(fleet.position(i), target, speed=5.0, t0=fleet.t)  # go to point
 
 Vehicles do not interact, so a Fleet runs each vehicle as a plain-float "scalar" group when
 there are few (fastest for one vehicle) and as one numpy batch ("vector") for many.
@@ -42,6 +44,7 @@ from .fleet import Fleet
 from .params import QuadParams
 from .pid import PIDGains
 from .reference import Reference
+from .trajectory import TrajectoryFollower, saturate_heading
 from .wind import PRESETS as WIND_PRESETS
 from .wind import WindPreset
 
@@ -54,5 +57,7 @@ __all__ = [
     "PIDGains",
     "QuadParams",
     "Reference",
+    "TrajectoryFollower",
     "WindPreset",
+    "saturate_heading",
 ]

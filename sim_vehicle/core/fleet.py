@@ -135,12 +135,38 @@ class Fleet:
         g.ctrl.reset(j)
         g.set_scalar("grounded", j, not airborne)
         set_component(g.ctrl, "hold", j, 0.0 if airborne else 1.0)
+        g.followers.pop(j, None)
         g.put(g.ref, j, Reference.hold((x, y, z), yaw).components())
 
     def set_reference(self, i: int, ref: Reference) -> None:
-        """Set the reference (ENU; see :class:`Reference`) that vehicle ``i`` tracks."""
+        """Set the reference (ENU; see :class:`Reference`) that vehicle ``i`` tracks.
+
+        Detaches a follower attached with :meth:`follow`.
+        """
         g, j = self._loc[i]
+        g.followers.pop(j, None)
         g.put(g.ref, j, ref.components())
+
+    def follow(self, i: int, follower) -> None:
+        """Let vehicle ``i`` track ``follower.components_at(t)`` at every physics step.
+
+        ``follower`` is typically a :class:`~sim_vehicle.core.trajectory.TrajectoryFollower`;
+        this is the fast way to fly a mission (no per-step Python call from the caller).
+        ``None`` detaches it and holds the last reference position (zero velocity).
+        """
+        g, j = self._loc[i]
+        if follower is None:
+            if g.followers.pop(j, None) is not None:
+                r = g.get(g.ref, j)
+                g.put(g.ref, j, (*r[0:3], 0, 0, 0, 0, 0, 0, r[9], 0))
+            return
+        g.followers[j] = follower
+        g.put(g.ref, j, follower.components_at(self.t))
+
+    def follower(self, i: int):
+        """The follower attached to vehicle ``i``, or None."""
+        g, j = self._loc[i]
+        return g.followers.get(j)
 
     def set_motors_enabled(self, i: int, enabled: bool) -> None:
         """Arm (rotors follow the controller) or disarm (rotors stop) vehicle ``i``."""

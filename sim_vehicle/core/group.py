@@ -45,6 +45,7 @@ class VehicleGroup:
         self.p_acc = zero()
         self.k = 0
         self.steps = 0
+        self.followers: dict = {}  # j (None for scalar) -> object with components_at(t)
 
     # -- per-vehicle access (j: index in the group, None for a scalar group) --
     def get(self, comps, j) -> tuple[float, ...]:
@@ -74,7 +75,10 @@ class VehicleGroup:
         w1, w2, w3, w4 = self.w
         wx, wy, wz = self.wv
         p_acc, k = self.p_acc, self.k
+        fol = self.followers
         for _ in range(n_steps):
+            if fol:
+                ref = self._pull_references(ref, self.steps * h)
             c1, c2, c3, c4 = mix(*ctrl.compute(s, ref), c, B)
             if alpha:
                 w1 = c1 * en + (w1 - c1 * en) * alpha
@@ -98,6 +102,16 @@ class VehicleGroup:
                 wx, wy, wz = self.wind.update(t, s[2], s[3], s[4], s[5])
                 self.battery.update(c.d * p_acc / k, k * h)
                 p_acc, k = 0.0 * p_acc, 0
-        self.s, self.w, self.wv = s, [w1, w2, w3, w4], [wx, wy, wz]
+        self.s, self.w, self.wv, self.ref = s, [w1, w2, w3, w4], [wx, wy, wz], ref
         self.p_acc, self.k = p_acc, k
         self.grounded = ctrl.hold > 0.5
+
+    def _pull_references(self, ref, t: float):
+        """Reference components from the attached followers at sim time t."""
+        if self.scalar:
+            return list(self.followers[None].components_at(t))
+        idx = list(self.followers)
+        rows = np.array([f.components_at(t) for f in self.followers.values()])
+        for k in range(11):
+            ref[k][idx] = rows[:, k]
+        return ref
