@@ -1,0 +1,137 @@
+"""The parameter table: persona-specific names and units over one set of internal settings.
+
+ArduCopter calls the cruise speed WPNAV_SPEED and counts it in cm/s; PX4 calls it MPC_XY_CRUISE
+in m/s. The autopilot logic reads internal settings in SI units (`table.get("wp_speed")`); the
+wire sees the persona's names, units and defaults. Every entry here is read by the autopilot, so
+setting one over MAVLink really changes the behaviour (except the read-only identity ones).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mav
+
+INT32 = mav.MAV_PARAM_TYPE_INT32
+INT8 = mav.MAV_PARAM_TYPE_INT8
+REAL32 = mav.MAV_PARAM_TYPE_REAL32
+
+
+@dataclass(frozen=True)
+class ParamDef:
+    """One wire parameter.
+
+    Attributes:
+        name: the wire id (at most 16 characters).
+        key: internal setting it drives (SI units), or "" for read-only identity values.
+        default: default value in wire units.
+        scale: wire units per SI unit (100 for cm/s over m/s).
+        ptype: MAV_PARAM_TYPE.
+        lo, hi: accepted range in wire units; PARAM_SET outside it is refused.
+    """
+
+    name: str
+    key: str
+    default: float
+    scale: float = 1.0
+    ptype: int = REAL32
+    lo: float = -math.inf
+    hi: float = math.inf
+
+
+_ARDUPILOT = [
+    ParamDef("SYSID_THISMAV", "", 1, ptype=INT32, lo=1, hi=255),
+    ParamDef("SYSID_MYGCS", "sysid_mygcs", 255, ptype=INT32, lo=1, hi=255),
+    ParamDef("WPNAV_SPEED", "wp_speed", 500, 100.0, lo=20, hi=2000),
+    ParamDef("WPNAV_SPEED_UP", "wp_speed_up", 250, 100.0, lo=10, hi=1000),
+    ParamDef("WPNAV_SPEED_DN", "wp_speed_dn", 150, 100.0, lo=10, hi=500),
+    ParamDef("WPNAV_ACCEL", "wp_accel", 250, 100.0, lo=50, hi=500),
+    ParamDef("WPNAV_RADIUS", "wp_radius", 200, 100.0, lo=5, hi=1000),
+    ParamDef("WP_YAW_BEHAVIOR", "wp_yaw_face", 2, ptype=INT8, lo=0, hi=3),
+    ParamDef("LAND_SPEED", "land_speed", 50, 100.0, lo=30, hi=200),
+    ParamDef("RTL_ALT", "rtl_alt", 1500, 100.0, lo=200, hi=300000),
+    ParamDef("RTL_LOIT_TIME", "rtl_loiter_time", 5000, 1000.0, lo=0, hi=60000),
+    ParamDef("ARMING_CHECK", "arming_check", 1, ptype=INT32, lo=0, hi=0x7FFFFFFF),
+    ParamDef("DISARM_DELAY", "disarm_delay", 10, ptype=INT8, lo=0, hi=127),
+    ParamDef("FS_GCS_ENABLE", "fs_gcs_enable", 0, ptype=INT8, lo=0, hi=7),
+    ParamDef("FS_GCS_TIMEOUT", "fs_gcs_timeout", 5, lo=0.5, hi=120),
+    ParamDef("BATT_CAPACITY", "batt_capacity", 3300, ptype=INT32, lo=0, hi=1000000),
+    ParamDef("BATT_LOW_VOLT", "batt_low_volt", 10.5, lo=0, hi=100),
+    ParamDef("BATT_CRT_VOLT", "batt_crt_volt", 0, lo=0, hi=100),
+    ParamDef("BATT_LOW_MAH", "batt_low_mah", 0, lo=0, hi=1000000),
+    ParamDef("BATT_CRT_MAH", "batt_crt_mah", 0, lo=0, hi=1000000),
+    ParamDef("BATT_FS_LOW_ACT", "batt_fs_low_act", 2, ptype=INT8, lo=0, hi=5),
+    ParamDef("BATT_FS_CRT_ACT", "batt_fs_crt_act", 1, ptype=INT8, lo=0, hi=5),
+]
+
+_PX4 = [
+    ParamDef("MAV_SYS_ID", "", 1, ptype=INT32, lo=1, hi=255),
+    ParamDef("MPC_XY_CRUISE", "wp_speed", 5.0, lo=0.2, hi=20),
+    ParamDef("MPC_Z_VEL_MAX_UP", "wp_speed_up", 2.5, lo=0.1, hi=8),
+    ParamDef("MPC_Z_VEL_MAX_DN", "wp_speed_dn", 1.5, lo=0.1, hi=4),
+    ParamDef("MPC_ACC_HOR", "wp_accel", 2.5, lo=0.5, hi=5),
+    ParamDef("NAV_ACC_RAD", "wp_radius", 2.0, lo=0.05, hi=200),
+    ParamDef("MPC_YAW_MODE", "wp_yaw_px4", 0, ptype=INT32, lo=0, hi=4),
+    ParamDef("MPC_LAND_SPEED", "land_speed", 0.7, lo=0.3, hi=2),
+    ParamDef("MIS_TAKEOFF_ALT", "takeoff_alt", 2.5, lo=0, hi=1000),
+    ParamDef("RTL_RETURN_ALT", "rtl_alt", 30.0, lo=0, hi=1500),
+    ParamDef("RTL_LAND_DELAY", "rtl_loiter_time", 0.0, lo=-1, hi=300),
+    ParamDef("COM_DISARM_PRFLT", "disarm_delay", 10.0, lo=-1, hi=20),
+    ParamDef("COM_ARM_CHK_ALL", "arming_check", 1, ptype=INT32, lo=0, hi=1),
+    ParamDef("NAV_DLL_ACT", "fs_gcs_enable", 0, ptype=INT32, lo=0, hi=6),
+    ParamDef("COM_DL_LOSS_T", "fs_gcs_timeout", 10.0, lo=0.5, hi=300),
+    ParamDef("BAT1_CAPACITY", "batt_capacity", 3300, lo=-1, hi=100000),
+    ParamDef("BAT_LOW_THR", "batt_low_frac", 0.15, lo=0.0, hi=0.5),
+    ParamDef("BAT_CRIT_THR", "batt_crit_frac", 0.07, lo=0.0, hi=0.5),
+    ParamDef("COM_LOW_BAT_ACT", "batt_px4_act", 3, ptype=INT32, lo=0, hi=3),
+]
+
+TABLES = {"ardupilot": _ARDUPILOT, "px4": _PX4}
+
+
+class ParamTable:
+    """Ordered parameters of one vehicle; values are kept in wire units (what PARAM_VALUE says)."""
+
+    def __init__(self, persona: str, overrides: dict[str, float] | None = None) -> None:
+        self.defs: list[ParamDef] = list(TABLES[persona])
+        self.index = {d.name: i for i, d in enumerate(self.defs)}
+        self.values: list[float] = [float(d.default) for d in self.defs]
+        self._si: dict[str, float] = {}
+        for name, value in (overrides or {}).items():
+            self.values[self.index[name]] = float(value)
+        for i in range(len(self.defs)):
+            self._refresh(i)
+
+    def __len__(self) -> int:
+        return len(self.defs)
+
+    def _refresh(self, i: int) -> None:
+        d = self.defs[i]
+        if d.key:
+            self._si[d.key] = self.values[i] / d.scale
+
+    def get(self, key: str, default: float | None = None) -> float | None:
+        """Internal setting `key` in SI units (None when this persona has no such parameter)."""
+        return self._si.get(key, default)
+
+    def wire(self, name: str) -> float:
+        return self.values[self.index[name]]
+
+    def set(self, name: str, value: float) -> bool:
+        """Set a wire parameter; False (value unchanged) if unknown, not finite or out of range."""
+        i = self.index.get(name)
+        if i is None or not math.isfinite(value):
+            return False
+        d = self.defs[i]
+        if not d.lo <= value <= d.hi or not d.key:
+            return False
+        if d.ptype != REAL32:
+            value = float(round(value))
+        self.values[i] = float(value)
+        self._refresh(i)
+        return True
+
+    def set_readonly(self, name: str, value: float) -> None:
+        """Set an identity value (e.g. SYSID_THISMAV) that PARAM_SET may not change."""
+        self.values[self.index[name]] = float(value)
