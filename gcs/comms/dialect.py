@@ -1,0 +1,93 @@
+"""The MAVLink dialect the GCS speaks: pymavlink's generated ``ardupilotmega`` (a superset of
+``common``), MAVLink 2 on the wire, plus the mission ``opaque_id`` extension fields.
+
+pymavlink 2.4.x ships ``common.xml`` from before the mission checksum extension (2024):
+MISSION_COUNT.opaque_id, MISSION_ACK.opaque_id and MISSION_CURRENT.mission_id / fence_id /
+rally_points_id. Extension fields are outside CRC_EXTRA and appended after the base fields, so
+adding them to the decoder's class table keeps the wire compatible both ways; a pymavlink that
+already has them is left untouched.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+__all__ = ["GCS_COMPONENT", "GCS_SYSTEM", "enum_name", "mavlink", "new_codec"]
+
+GCS_SYSTEM = 255  # what ArduPilot's SYSID_MYGCS expects
+GCS_COMPONENT = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
+
+
+def new_codec(system: int = GCS_SYSTEM, component: int = GCS_COMPONENT) -> Any:
+    """A pymavlink ``MAVLink`` object used only as encoder/decoder (no file, no I/O).
+
+    ``robust_parsing`` turns garbage on the wire into ``BAD_DATA`` messages instead of
+    exceptions, which the link drops."""
+    codec = mavlink.MAVLink(None, system, component)
+    codec.robust_parsing = True
+    return codec
+
+
+def enum_name(enum: str, value: int) -> str:
+    """``enum_name("MAV_RESULT", 4)`` -> ``"MAV_RESULT_FAILED"``; unknown values keep the number."""
+    entry = mavlink.enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else f"{enum}({value})"
+
+
+def _extend(base: type, extra: list[tuple[str, str, str]]) -> None:
+    """Register a subclass of ``base`` whose wire format has ``extra`` extension fields
+    (name, C type, struct code) appended, unless pymavlink already knows them."""
+    names = [n for n, _, _ in extra if n not in base.fieldnames]
+    if not names:
+        return
+    extra = [e for e in extra if e[0] in names]
+    fmt = base.unpacker.format
+    fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
+    fmt += "".join(code for _, _, code in extra)
+    n_base = len(base.fieldnames)
+    wire_order = list(base.ordered_fieldnames) + names
+    defaults = {n: 0 for n in names}
+
+    class Extended(base):  # type: ignore[misc, valid-type]
+        fieldnames = list(base.fieldnames) + names
+        ordered_fieldnames = wire_order
+        fieldtypes = list(base.fieldtypes) + [t for _, t, _ in extra]
+        native_format = bytearray(fmt.encode())
+        orders = list(base.orders) + list(range(n_base, n_base + len(names)))
+        lengths = list(base.lengths) + [1] * len(names)
+        array_lengths = list(base.array_lengths) + [0] * len(names)
+        unpacker = struct.Struct(fmt)
+
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            own = {n: kwargs.pop(n, defaults[n]) for n in names}
+            if len(args) > n_base:
+                own.update(zip(names, args[n_base:], strict=False))
+                args = args[:n_base]
+            base.__init__(self, *args, **kwargs)
+            self._fieldnames = type(self).fieldnames
+            for n, v in own.items():
+                setattr(self, n, v)
+
+        def pack(self, mav: Any, force_mavlink1: bool = False) -> bytes:
+            values = [getattr(self, n) for n in wire_order]
+            return self._pack(mav, self.crc_extra, self.unpacker.pack(*values), force_mavlink1)
+
+    Extended.__name__ = base.__name__
+    Extended.__qualname__ = base.__qualname__
+    setattr(mavlink, base.__name__, Extended)
+    mavlink.mavlink_map[base.id] = Extended
+
+
+_extend(mavlink.MAVLink_mission_count_message, [("opaque_id", "uint32_t", "I")])
+_extend(mavlink.MAVLink_mission_ack_message, [("opaque_id", "uint32_t", "I")])
+_extend(
+    mavlink.MAVLink_mission_current_message,
+    [
+        ("mission_id", "uint32_t", "I"),
+        ("fence_id", "uint32_t", "I"),
+        ("rally_points_id", "uint32_t", "I"),
+    ],
+)

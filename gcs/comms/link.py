@@ -1,0 +1,130 @@
+"""One link: a transport, the MAVLink 2 codec, the 1 Hz GCS heartbeat and an optional tlog.
+
+Decoded messages go to ``on_message(link, msg)``. A vehicle is answered where it was heard:
+the link remembers the peer (UDP address or TCP connection) of each system id, so many
+vehicles can share one ``udpin`` port. Per-source sequence numbers give the loss figure.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from gcs.comms.dialect import GCS_COMPONENT, GCS_SYSTEM, new_codec
+from gcs.comms.heartbeat import gcs_heartbeat
+from gcs.comms.tlog import TlogWriter
+from gcs.comms.transport import Transport, open_transport
+from gcs.comms.urls import LinkURL, parse_link_url
+
+
+@dataclass
+class SourceStats:
+    received: int = 0
+    lost: int = 0
+    last_seq: int = -1
+
+    @property
+    def loss(self) -> float:
+        """Fraction of this source's packets that never arrived (from sequence gaps)."""
+        total = self.received + self.lost
+        return self.lost / total if total else 0.0
+
+    def count(self, seq: int) -> None:
+        if self.last_seq >= 0:
+            gap = (seq - self.last_seq - 1) % 256
+            if gap < 128:  # larger gaps are reorders or a restarted sender, not loss
+                self.lost += gap
+        self.last_seq = seq
+        self.received += 1
+
+
+class Link:
+    def __init__(
+        self,
+        url: str | LinkURL,
+        on_message: Callable[[Link, Any], None] | None = None,
+        *,
+        system: int = GCS_SYSTEM,
+        component: int = GCS_COMPONENT,
+        heartbeat_hz: float = 1.0,
+        tlog: TlogWriter | None = None,
+    ):
+        self.url = parse_link_url(url) if isinstance(url, str) else url
+        self.name = str(self.url)
+        self.on_message = on_message
+        self.system, self.component = system, component
+        self.heartbeat_hz = heartbeat_hz
+        self.tlog = tlog
+        self.transport: Transport | None = None
+        self._encoder = new_codec(system, component)
+        self._decoders: dict[Any, Any] = {}
+        self._peer_of: dict[int, Any] = {}
+        self.stats: dict[tuple[int, int], SourceStats] = {}
+        self.sent = 0
+        self._heartbeat_task: asyncio.Task | None = None
+
+    async def open(self) -> Link:
+        self.transport = await open_transport(self.url, self._on_data)
+        if self.heartbeat_hz > 0:
+            self._heartbeat_task = asyncio.create_task(self._heartbeat(), name=f"hb {self.name}")
+        return self
+
+    @property
+    def local_address(self) -> tuple[str, int] | None:
+        return self.transport.local_address if self.transport else None
+
+    async def _heartbeat(self) -> None:
+        while True:
+            self.send(gcs_heartbeat())
+            await asyncio.sleep(1.0 / self.heartbeat_hz)
+
+    def _on_data(self, data: bytes, peer: Any) -> None:
+        decoder = self._decoders.get(peer)
+        if decoder is None:
+            decoder = self._decoders[peer] = new_codec(self.system, self.component)
+        try:
+            msgs = decoder.parse_buffer(data) or []
+        except Exception:  # a garbled frame the robust parser still chokes on
+            return
+        now = time.time()
+        for msg in msgs:
+            if msg.get_type() in ("BAD_DATA", "UNKNOWN"):
+                continue
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._peer_of[src[0]] = peer
+            stats = self.stats.get(src)
+            if stats is None:
+                stats = self.stats[src] = SourceStats()
+            stats.count(msg.get_seq())
+            if self.tlog is not None:
+                self.tlog.write(bytes(msg.get_msgbuf()), now)
+            if self.on_message is not None:
+                self.on_message(self, msg)
+
+    def knows(self, system: int) -> bool:
+        return system in self._peer_of
+
+    def send(self, msg: Any, system: int | None = None) -> None:
+        """Encode and send ``msg``: to the peer where ``system`` was heard, or to every peer."""
+        if self.transport is None or self.transport.closed:
+            return
+        data = msg.pack(self._encoder)
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        self.sent += 1
+        if self.tlog is not None:
+            self.tlog.write(data)
+        self.transport.send(data, self._peer_of.get(system) if system is not None else None)
+
+    async def close(self) -> None:
+        if self._heartbeat_task is not None:
+            self._heartbeat_task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._heartbeat_task
+        if self.transport is not None:
+            await self.transport.close()
+        if self.tlog is not None:
+            self.tlog.close()

@@ -1,0 +1,318 @@
+"""MISSION microservice, ground side, sans-IO: upload, download, clear, set current.
+
+Timing follows the MAVLink mission protocol: 1.5 s for a handshake step (MISSION_COUNT,
+MISSION_REQUEST_LIST, MISSION_CLEAR_ALL), 0.25 s per item, 5 retries without progress before
+giving up with :class:`VehicleTimeout`. A retry resends the last message; progress resets it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from gcs.comms.dialect import GCS_SYSTEM, enum_name, mavlink
+from gcs.comms.items import MISSION, MissionItem, numbered
+from gcs.comms.machine import Machine
+from gcs.errors import ProtocolError, VehicleTimeout
+
+HANDSHAKE_TIMEOUT_S = 1.5
+ITEM_TIMEOUT_S = 0.25
+RETRIES = 5
+
+ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+# Not fatal: the vehicle saw an item out of order (a duplicate or late packet) and re-requests.
+_IGNORED_ACKS = {mavlink.MAV_MISSION_INVALID_SEQUENCE}
+
+
+def mission_type_name(mission_type: int) -> str:
+    return {0: "mission", 1: "fence", 2: "rally"}.get(mission_type, str(mission_type))
+
+
+@dataclass
+class Timing:
+    handshake: float = HANDSHAKE_TIMEOUT_S
+    item: float = ITEM_TIMEOUT_S
+    retries: int = RETRIES
+
+
+@dataclass
+class TransferResult:
+    count: int
+    opaque_id: int = 0
+    retries: int = 0  # total resends, a measure of link quality
+    items: list[MissionItem] = field(default_factory=list)
+
+
+class _Transfer(Machine):
+    def __init__(
+        self,
+        target_system: int,
+        target_component: int = 1,
+        mission_type: int = MISSION,
+        gcs_system: int = GCS_SYSTEM,
+        timing: Timing | None = None,
+    ):
+        super().__init__()
+        self.target_system = target_system
+        self.target_component = target_component
+        self.mission_type = mission_type
+        self.gcs_system = gcs_system
+        self.timing = timing or Timing()
+        self._last: Any = None  # what a timeout resends
+        self._tries = 0
+        self.total_retries = 0
+        self.what = f"{mission_type_name(mission_type)} transfer"
+
+    def _mine(self, msg: Any) -> bool:
+        if msg.get_srcSystem() != self.target_system:
+            return False
+        if getattr(msg, "target_system", self.gcs_system) not in (0, self.gcs_system):
+            return False
+        return getattr(msg, "mission_type", self.mission_type) == self.mission_type
+
+    def _send(self, msg: Any, now: float, wait: float, progress: bool = True) -> list[Any]:
+        if progress:
+            self._tries = 0
+        self._last = msg
+        self.deadline = now + wait
+        return [msg]
+
+    def _retry(self, now: float, wait: float, state: str) -> list[Any]:
+        self._tries += 1
+        if self._tries > self.timing.retries:
+            return self._fail(
+                VehicleTimeout(
+                    f"vehicle {self.target_system}: {self.what} timed out {state} "
+                    f"({self.timing.retries} retries); the vehicle did not confirm it"
+                )
+            )
+        self.total_retries += 1
+        return self._send(self._last, now, wait, progress=False)
+
+    def _nak(self, ack: Any) -> list[Any]:
+        name = enum_name("MAV_MISSION_RESULT", ack.type)
+        return self._fail(
+            ProtocolError(f"vehicle {self.target_system} refused the {self.what}: {name}", name)
+        )
+
+
+class MissionUpload(_Transfer):
+    """MISSION_COUNT -> answer every MISSION_REQUEST_INT / MISSION_REQUEST (in any order, as
+    often as asked) -> MISSION_ACK. ``result`` is a :class:`TransferResult` with the ACK's
+    opaque_id. Success only on an ACCEPTED ack after every item has been sent at least once.
+
+    On a bad link the vehicle may abandon a transfer half way (MAV_MISSION_OPERATION_CANCELLED,
+    or it stops asking). Its stored mission is then unchanged, so the upload starts over from
+    MISSION_COUNT, at most ``restarts`` times; a vehicle that never answers the count still
+    ends in VehicleTimeout after the spec's 5 retries."""
+
+    accepts = frozenset({"MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"})
+
+    def __init__(
+        self,
+        items: list[MissionItem],
+        target_system: int,
+        *args: Any,
+        restarts: int = 3,
+        **kw: Any,
+    ):
+        super().__init__(target_system, *args, **kw)
+        self.items = numbered(items, self.mission_type)
+        self.what = f"{mission_type_name(self.mission_type)} upload"
+        self.sent: set[int] = set()
+        self.state = "count"
+        self.restarts_left = restarts
+        self.restarts = 0
+        self._heard = 0.0
+
+    def _restart(self, now: float) -> list[Any]:
+        self.restarts_left -= 1
+        self.restarts += 1
+        self.sent.clear()
+        self.state = "count"
+        return self.start(now)
+
+    @property
+    def progress(self) -> float:
+        return len(self.sent) / len(self.items) if self.items else 1.0
+
+    def start(self, now: float) -> list[Any]:
+        count = mavlink.MAVLink_mission_count_message(
+            self.target_system, self.target_component, len(self.items), self.mission_type
+        )
+        return self._send(count, now, self.timing.handshake)
+
+    def handle(self, msg: Any, now: float) -> list[Any]:
+        if self.done or not self._mine(msg):
+            return []
+        kind = msg.get_type()
+        if kind == "MISSION_ACK":
+            if msg.type == ACCEPTED:
+                if len(self.sent) == len(self.items):
+                    return self._finish(
+                        TransferResult(
+                            len(self.items), getattr(msg, "opaque_id", 0), self.total_retries
+                        )
+                    )
+                return []  # a stale ack of an earlier transfer
+            if msg.type in _IGNORED_ACKS:
+                return []
+            if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.restarts_left > 0:
+                return self._restart(now)
+            return self._nak(msg)
+        if kind not in ("MISSION_REQUEST_INT", "MISSION_REQUEST") or msg.seq >= len(self.items):
+            return []
+        item = self.items[msg.seq]
+        self.state = "items"
+        self._heard = now
+        self.sent.add(msg.seq)
+        out = (
+            item.to_msg(self.target_system, self.target_component)
+            if kind == "MISSION_REQUEST_INT"
+            else item.to_legacy_msg(self.target_system, self.target_component)
+        )
+        return self._send(out, now, self.timing.item)
+
+    def timeout(self, now: float) -> list[Any]:
+        if self.state == "count":
+            return self._retry(now, self.timing.handshake, "waiting for the first MISSION_REQUEST")
+        # Items phase: the vehicle drives it by re-requesting; resending our last item every
+        # item timeout is a courtesy that saves a round trip when our item was lost. Giving up
+        # is decided on silence, 5 handshake timeouts without any request, because on a 30 %
+        # lossy link six lost 0.25 s windows in a row happen many times in a 1000-item upload.
+        if now - self._heard >= self.timing.handshake * (self.timing.retries + 1):
+            if self.restarts_left > 0:
+                return self._restart(now)
+            return self._fail(
+                VehicleTimeout(
+                    f"vehicle {self.target_system}: {self.what} stalled after "
+                    f"{len(self.sent)} of {len(self.items)} items were requested: no request "
+                    f"for {now - self._heard:.1f} s; the vehicle did not confirm the mission"
+                )
+            )
+        self.total_retries += 1
+        return self._send(self._last, now, self.timing.item, progress=False)
+
+
+class MissionDownload(_Transfer):
+    """MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT for each item (lowest
+    missing first) -> MISSION_ACK. ``result`` is a :class:`TransferResult` with ``items``."""
+
+    accepts = frozenset({"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK"})
+
+    def __init__(self, target_system: int, *args: Any, **kw: Any):
+        super().__init__(target_system, *args, **kw)
+        self.what = f"{mission_type_name(self.mission_type)} download"
+        self.count: int | None = None
+        self.opaque_id = 0
+        self.got: dict[int, MissionItem] = {}
+        self.waiting_for: int | None = None
+        self._heard = 0.0
+
+    def start(self, now: float) -> list[Any]:
+        req = mavlink.MAVLink_mission_request_list_message(
+            self.target_system, self.target_component, self.mission_type
+        )
+        return self._send(req, now, self.timing.handshake)
+
+    def _request_next(self, now: float) -> list[Any]:
+        assert self.count is not None
+        missing = next((i for i in range(self.count) if i not in self.got), None)
+        if missing is None:
+            ack = mavlink.MAVLink_mission_ack_message(
+                self.target_system, self.target_component, ACCEPTED, self.mission_type
+            )
+            items = [self.got[i] for i in range(self.count)]
+            self._finish(TransferResult(self.count, self.opaque_id, self.total_retries, items))
+            return [ack]
+        self.waiting_for = missing
+        req = mavlink.MAVLink_mission_request_int_message(
+            self.target_system, self.target_component, missing, self.mission_type
+        )
+        return self._send(req, now, self.timing.item)
+
+    def handle(self, msg: Any, now: float) -> list[Any]:
+        if self.done or not self._mine(msg):
+            return []
+        kind = msg.get_type()
+        self._heard = now
+        if kind == "MISSION_COUNT":
+            if self.count is None:
+                self.count, self.opaque_id = msg.count, getattr(msg, "opaque_id", 0)
+                return self._request_next(now)
+            return []
+        if kind == "MISSION_ACK":
+            if msg.type == ACCEPTED or msg.type in _IGNORED_ACKS:
+                return []
+            return self._nak(msg)
+        if self.count is None or msg.seq >= self.count or msg.seq in self.got:
+            return []
+        self.got[msg.seq] = MissionItem.from_msg(msg)
+        if msg.seq == self.waiting_for:
+            return self._request_next(now)
+        return []
+
+    def timeout(self, now: float) -> list[Any]:
+        if self.count is None:
+            return self._retry(now, self.timing.handshake, "waiting for MISSION_COUNT")
+        # As for uploads: re-request every item timeout, give up on 5 handshake timeouts of
+        # silence rather than on 5 lost round trips, which a lossy link produces routinely.
+        if now - self._heard >= self.timing.handshake * (self.timing.retries + 1):
+            return self._fail(
+                VehicleTimeout(
+                    f"vehicle {self.target_system}: {self.what} stalled with {len(self.got)} "
+                    f"of {self.count} items: no answer for {now - self._heard:.1f} s"
+                )
+            )
+        self.total_retries += 1
+        return self._send(self._last, now, self.timing.item, progress=False)
+
+
+class MissionClear(_Transfer):
+    """MISSION_CLEAR_ALL -> MISSION_ACK."""
+
+    accepts = frozenset({"MISSION_ACK"})
+
+    def start(self, now: float) -> list[Any]:
+        self.what = f"{mission_type_name(self.mission_type)} clear"
+        msg = mavlink.MAVLink_mission_clear_all_message(
+            self.target_system, self.target_component, self.mission_type
+        )
+        return self._send(msg, now, self.timing.handshake)
+
+    def handle(self, msg: Any, now: float) -> list[Any]:
+        if self.done or not self._mine(msg) or msg.get_type() != "MISSION_ACK":
+            return []
+        if msg.type == ACCEPTED:
+            return self._finish(TransferResult(0, getattr(msg, "opaque_id", 0), self.total_retries))
+        return self._nak(msg)
+
+    def timeout(self, now: float) -> list[Any]:
+        return self._retry(now, self.timing.handshake, "waiting for MISSION_ACK")
+
+
+class MissionSetCurrent(_Transfer):
+    """MISSION_SET_CURRENT -> MISSION_CURRENT with the requested ``seq``."""
+
+    accepts = frozenset({"MISSION_CURRENT"})
+
+    def __init__(self, seq: int, target_system: int, *args: Any, **kw: Any):
+        super().__init__(target_system, *args, **kw)
+        self.seq = seq
+        self.what = f"set current item {seq}"
+
+    def start(self, now: float) -> list[Any]:
+        msg = mavlink.MAVLink_mission_set_current_message(
+            self.target_system, self.target_component, self.seq
+        )
+        return self._send(msg, now, self.timing.handshake)
+
+    def handle(self, msg: Any, now: float) -> list[Any]:
+        if self.done or msg.get_srcSystem() != self.target_system:
+            return []
+        if msg.get_type() == "MISSION_CURRENT" and msg.seq == self.seq:
+            return self._finish(self.seq)
+        return []
+
+    def timeout(self, now: float) -> list[Any]:
+        return self._retry(now, self.timing.handshake, "waiting for MISSION_CURRENT")
