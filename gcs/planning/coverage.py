@@ -3,20 +3,18 @@
 covered fraction of a region = area(region ∩ union of the UAV paths buffered by lane_width / 2)
 / area(region). Two footprints:
 
-- ``square`` (default): what a nadir camera whose image is ``lane_width`` wide covers as it
-  flies the path: the band of the path, square ends, and the outer corner of each turn filled as
-  far as the turning image reaches (mitre joins limited to sqrt(2) times the half width, the
-  diagonal of the square image).
+- ``square`` (default): what a nadir camera whose square image is ``lane_width`` wide and
+  aligned with the heading covers as it flies the path: every straight leg swept by the image,
+  including the image taken at each end of the leg before the turn (so the outer corner of a
+  right-angle turn is covered, an acute one only partly).
 - ``disk``: a round footprint (round ends and joins), the pessimistic model of PAPER_NOTES 4.4.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Polygon
 
 FOOTPRINTS = ("square", "disk")
 
@@ -24,18 +22,29 @@ FOOTPRINTS = ("square", "disk")
 def footprint(paths, lane_width: float, kind: str = "square"):
     """Union of the footprints of the polylines in ``paths`` (each (m, 2))."""
     half = lane_width / 2.0
-    geoms = []
+    segs, points = [], []
     for p in paths:
         p = np.asarray(p, dtype=float).reshape(-1, 2)
         if len(p) == 0:
             continue
-        geom = Point(p[0]) if len(p) == 1 or np.allclose(p, p[0]) else LineString(p)
-        if kind == "square" and geom.geom_type == "LineString":
-            geoms.append(
-                geom.buffer(half, cap_style="square", join_style="mitre", mitre_limit=math.sqrt(2))
-            )
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
+        p = p[keep]
+        if len(p) == 1:
+            points.append(p[0])
         else:
-            geoms.append(geom.buffer(half, quad_segs=8))
+            segs.append(np.stack([p[:-1], p[1:]], axis=1))
+    geoms = []
+    if segs:
+        lines = shapely.linestrings(np.concatenate(segs))
+        if kind == "square":
+            # The image, aligned with the leg, at every point of every straight leg.
+            geoms.extend(shapely.buffer(lines, half, cap_style="square", join_style="mitre"))
+        else:
+            geoms.extend(shapely.buffer(lines, half, quad_segs=8))
+    if points:
+        pts = shapely.points(np.asarray(points))
+        cap = "square" if kind == "square" else "round"
+        geoms.extend(shapely.buffer(pts, half, cap_style=cap, quad_segs=8))
     if not geoms:
         return Polygon()
     return shapely.union_all(geoms)
