@@ -16,7 +16,9 @@ is unspecified, CHOICE: sigma-modified gradient law)::
 The x/y accelerations and the vertical one give the tilt set-points (clipped to
 ``max_tilt``), smoothed by a critically damped command filter (omega = 30 rad/s) that also
 yields their first and second derivatives. Adaptation is frozen while the vehicle rests on
-the ground (``hold``). State is ENU as in :mod:`.dynamics`.
+the ground (``hold``). Beyond Eq. 7 (CHOICE), position and yaw errors are clamped to a
+"leash" so a far set-point cannot demand more than the rotors give; during tracking the
+errors are far below it. State is ENU as in :mod:`.dynamics`.
 """
 
 from __future__ import annotations
@@ -54,6 +56,11 @@ class ASMCGains:
     yaw: Channel = Channel(6.0, 9.0, 1.0, 0.5, 0.005, 0.5)
     max_tilt: float = 0.45
     filter_omega: float = 30.0
+    # CHOICE beyond Eq. 7 (robustness for far set-points, inactive while tracking):
+    # position / yaw errors are clamped like a "leash" (m, m, rad).
+    max_error_xy: float = 3.0
+    max_error_z: float = 2.0
+    max_error_yaw: float = 0.6
 
 
 class ASMC:
@@ -109,16 +116,18 @@ class ASMC:
 
         cx, cz, ca, cy = g.xy, g.z, g.att, g.yaw
         # x, y: acceleration commands
-        ex, dex = x - xd, vx - vxd
+        clip = B.clip
+        exy, ezm, eym = g.max_error_xy, g.max_error_z, g.max_error_yaw
+        ex, dex = clip(x - xd, -exy, exy), vx - vxd
         sx = dex + cx.lam * ex
         self.xi_x = xi = self._adapt(self.xi_x, sx, cx, live)
         ax = axd - cx.lam * dex - xi * ex - cx.mu * tanh(sx / cx.phi)
-        ey, dey = y - yd, vy - vyd
+        ey, dey = clip(y - yd, -exy, exy), vy - vyd
         sy = dey + cx.lam * ey
         self.xi_y = xi = self._adapt(self.xi_y, sy, cx, live)
         ay = ayd - cx.lam * dey - xi * ey - cx.mu * tanh(sy / cx.phi)
         # z: thrust
-        ez, dez = z - zd, vz - vzd
+        ez, dez = clip(z - zd, -ezm, ezm), vz - vzd
         sz = dez + cz.lam * ez
         self.xi_z = xi = self._adapt(self.xi_z, sz, cz, live)
         azc = azd - cz.lam * dez - xi * ez
@@ -138,7 +147,7 @@ class ASMC:
         st = de + ca.lam * e
         self.xi_t = xi = self._adapt(self.xi_t, st, ca, live)
         u3 = (p.iy / p.l) * (ddt - ca.lam * de - xi * e) - ca.mu * tanh(st / ca.phi)
-        e, de = wrap_pi(ps - psd), dps - dpsd
+        e, de = clip(wrap_pi(ps - psd), -eym, eym), dps - dpsd
         sps = de + cy.lam * e
         self.xi_s = xi = self._adapt(self.xi_s, sps, cy, live)
         u4 = p.iz * (-cy.lam * de - xi * e) - cy.mu * tanh(sps / cy.phi)

@@ -62,13 +62,26 @@ def constants(p: QuadParams) -> SimpleNamespace:
 
 
 def mix(u1, u2, u3, u4, c, B):
-    """Inverse mixer: desired (U1, U2, U3, U4) -> rotor speeds (rad/s) within [0, Omega_max]."""
+    """Inverse mixer with actuator priorities: (U1, U2, U3, U4) -> rotor speeds (rad/s).
+
+    Squared speeds ``Omega_i^2 = t + roll/pitch part + yaw part`` must lie in
+    ``[0, Omega_max^2]``. Like ArduPilot's and PX4's mixers this keeps roll/pitch first
+    (scaled down only if they alone exceed the range), then moves the collective ``t``
+    into the range that leaves them intact, and finally limits yaw to the headroom left, so
+    saturation never costs attitude authority.
+    """
     t = u1 * (0.25 / c.b)
     r = u2 * (0.5 / c.b)
     pt = u3 * (0.5 / c.b)
     y = u4 * (0.25 / c.d)
     w2max = c.w2max
-    clip, sqrt = B.clip, B.sqrt
+    clip, sqrt, fabs, maximum = B.clip, B.sqrt, B.fabs, B.maximum
+    ar, ap = fabs(r), fabs(pt)
+    m = maximum(ar, ap)
+    sc = B.minimum(0.5 * w2max / maximum(m, 1e-9), 1.0)
+    r, pt, ar, ap, m = r * sc, pt * sc, ar * sc, ap * sc, m * sc
+    t = clip(t, m, w2max - m)
+    y = clip(y, -B.minimum(w2max - t - ap, t - ar), B.minimum(w2max - t - ar, t - ap))
     w1 = sqrt(clip(t - pt - y, 0.0, w2max))
     w2 = sqrt(clip(t - r + y, 0.0, w2max))
     w3 = sqrt(clip(t + pt - y, 0.0, w2max))

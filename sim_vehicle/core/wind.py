@@ -8,11 +8,12 @@ dynamics turn into drag through ``v_rel = v - v_wind`` (PAPER_NOTES §3.4).
 * Dryden, altitude h in ft (clamped to 10..1000 ft): ``L_w = h``,
   ``L_u = L_v = h / (0.177 + 0.000823 h)^1.2``, ``sigma_w = 0.1 W20``,
   ``sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4``; airspeed ``V = max(|v_rel|, 2)``.
-  u is along the mean-wind heading, v to its left, w up. ``H_u`` (first order) is sampled
-  exactly as an AR(1) process; ``H_v`` and ``H_w`` (double pole, one zero) by the exact
-  transition matrix with zero-order-held noise. The white noise is scaled (variance pi/Ts)
-  so that the stationary standard deviations are the MIL sigmas, the intent of the one-sided
-  spectra of the standard.
+  u is along the mean-wind heading, v to its left, w up. The filters are realised in
+  normalised form (unit-variance states scaled by the sigmas): ``H_u`` as an exact AR(1),
+  ``H_v``/``H_w`` as two cascaded first-order lags with the exact Dryden spectrum shape, so
+  the stationary standard deviations are the MIL sigmas (the intent of the standard's
+  one-sided spectra) and a changing V or h never excites the states. V is the speed relative
+  to the mean wind (CHOICE), clipped to 2..30 m/s.
 * Gusts: ``g(t) = V_m/2 (1 - cos(pi tau/T_g))`` during the rise, ``V_m`` for ``T_hold``,
   then the mirror-image decay; onsets Poisson with rate ``gust_rate`` (1/s), horizontal,
   direction uniform.
@@ -30,6 +31,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 FT = 0.3048
+SQRT3 = math.sqrt(3.0)
+INV_SQRT2 = 1.0 / math.sqrt(2.0)
 NOISE_BLOCK = 512
 
 
@@ -166,18 +169,17 @@ class Wind:
         """Advance by Ts to sim time ``t`` for vehicles at altitude z (m) with velocity v."""
         if not self.active:
             return self.vx, self.vy, self.vz
-        B, ts = self.B, self.ts
+        B = self.B
         n = self._noise()
         n0, n1, n2 = (n[0], n[1], n[2]) if self.scalar else n.T
-        rx, ry, rz = vx - self.vx, vy - self.vy, vz - self.vz
-        v = B.maximum(B.sqrt(rx * rx + ry * ry + rz * rz), 2.0)
+        # airspeed relative to the mean wind (CHOICE: turbulence and gusts do not feed back
+        # into their own time scale)
+        rx, ry = vx - self.w0 * self.ch, vy - self.w0 * self.sh
+        v = B.clip(B.sqrt(rx * rx + ry * ry + vz * vz), 2.0, 30.0)
         lu, lw, su, sw = dryden_scales(z, self.w20, B)
-        # u: exact AR(1) with stationary sigma_u
-        a = B.exp(-v * ts / lu)
-        self.tu = a * self.tu + su * B.sqrt(1.0 - a * a) * n0
-        gain = math.sqrt(math.pi / ts)
-        tv = self._second_order(self.tv, lu, su, v, n1 * gain)
-        tw = self._second_order(self.tw, lw, sw, v, n2 * gain)
+        self.tu = self._ou(self.tu, v / lu, n0)
+        tv = self._second_order(self.tv, v / lu, n1)
+        tw = self._second_order(self.tw, v / lw, n2)
         # gusts
         if self.scalar:
             if t > self.gend:
@@ -189,28 +191,26 @@ class Wind:
         r = B.clip(tau / self.t_g, 0.0, 1.0)
         f = B.clip((tau - self.t_g - self.t_h) / self.t_g, 0.0, 1.0)
         prof = 0.5 * (B.cos(math.pi * f) - B.cos(math.pi * r))
-        ch, sh, lon = self.ch, self.sh, self.w0 + self.tu
-        self.vx = lon * ch - tv * sh + prof * self.gx
-        self.vy = lon * sh + tv * ch + prof * self.gy
-        self.vz = tw
+        ch, sh, lon, lat = self.ch, self.sh, self.w0 + su * self.tu, su * tv
+        self.vx = lon * ch - lat * sh + prof * self.gx
+        self.vy = lon * sh + lat * ch + prof * self.gy
+        self.vz = sw * tw
         return self.vx, self.vy, self.vz
 
-    def _second_order(self, x, length, sigma, v, u):
-        """Dryden v/w filter sigma sqrt(L/(pi V)) (1 + sqrt3 T s)/(1 + T s)^2, T = L/V.
+    def _ou(self, x, rate, noise):
+        """Unit-variance first-order Dryden state (time constant 1/rate), exact AR(1)."""
+        a = self.B.exp(-rate * self.ts)
+        return a * x + self.B.sqrt(1.0 - a * a) * noise
 
-        ``x`` holds the companion-form state (updated in place) driven by held input ``u``;
-        returns the filter output (m/s).
+    def _second_order(self, x, rate, noise):
+        """Unit-variance output of the Dryden v/w shape (1 + sqrt3 T s)/(1 + T s)^2.
+
+        Realised as two cascaded first-order lags z1 (unit-variance OU) -> z2, output
+        ``(sqrt3 z1 + (1 - sqrt3) z2) / sqrt2`` (exact spectrum, variance 1): a normalised
+        form whose states stay bounded when T = L/V changes. ``x`` = [z1, z2], in place.
         """
-        B, h = self.B, self.ts
-        a = v / length
-        e = B.exp(-a * h)
-        ah = a * h
-        x0, x1 = x[0], x[1]
-        g0 = (1.0 - e * (1.0 + ah)) / (a * a)
-        g1 = h * e
-        n0 = e * ((1.0 + ah) * x0 + h * x1) + g0 * u
-        n1 = e * (-a * a * h * x0 + (1.0 - ah) * x1) + g1 * u
-        x[0], x[1] = n0, n1
-        k = sigma * B.sqrt(length / (math.pi * v))
-        y = k * a * a * (n0 + math.sqrt(3.0) / a * n1)
-        return y
+        a = self.B.exp(-rate * self.ts)
+        z1, z2 = x[0], x[1]
+        x[1] = a * z2 + (1.0 - a) * z1
+        x[0] = z1 = a * z1 + self.B.sqrt(1.0 - a * a) * noise
+        return (SQRT3 * z1 + (1.0 - SQRT3) * x[1]) * INV_SQRT2
