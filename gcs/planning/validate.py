@@ -29,7 +29,7 @@ import difflib
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import fields
-from numbers import Real
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
@@ -119,9 +119,9 @@ def number(value: Any, field: str) -> float:
 
 def identifier(value: Any, field: str) -> str:
     """An id as a non-empty string (ints converted)."""
-    if isinstance(value, bool) or not isinstance(value, str | int):
+    if isinstance(value, bool) or not isinstance(value, str | Integral):
         raise PlanningError(f"an id must be a string or an integer, got {_show(value)}", field)
-    out = str(value).strip()
+    out = value.strip() if isinstance(value, str) else str(int(value))
     if not out:
         raise PlanningError("an id must not be empty", field)
     return out

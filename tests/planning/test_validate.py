@@ -68,7 +68,7 @@ def test_region_order_kept_and_int_ids_become_strings():
         {"id": 7, "polygon": [[20, 0], [30, 0], [30, 10]]},
         {"id": "B", "polygon": SQUARE},
     ]
-    sc = build(regions=regions, uavs=[{"id": 3, "start": [0, -1]}])
+    sc = build(regions=regions, uavs=[{"id": np.int64(3), "start": [0, -1]}])
     assert [r.id for r in sc.regions] == ["7", "B"]
     assert sc.uavs[0].id == "3"
 
