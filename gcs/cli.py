@@ -14,6 +14,7 @@ from gcs.errors import GCSError
 # Modules that add subcommands; add yours here.
 COMMAND_MODULES = [
     "gcs.commands.plan",
+    "gcs.commands.bench",
 ]
 
 

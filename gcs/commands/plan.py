@@ -10,7 +10,7 @@ from pathlib import Path
 from gcs.errors import PlanningError
 from gcs.planning.types import ASSIGNERS, ORDERS, PATTERNS, SPIRAL_FINISHES
 
-OUTPUT_FORMATS = ("json", "geojson", "plan", "waypoints")
+OUTPUT_FORMATS = ("json", "geojson", "plan", "waypoints", "kml")
 
 
 def add_plan_options(p: argparse.ArgumentParser) -> None:
@@ -46,7 +46,7 @@ def register(sub) -> None:
         choices=OUTPUT_FORMATS,
         default="json",
         help="json: the plan; geojson: paths in WGS84; plan: QGroundControl .plan "
-        "per UAV; waypoints: QGC WPL 110 per UAV",
+        "per UAV; waypoints: QGC WPL 110 per UAV; kml: paths and regions",
     )
     p.add_argument(
         "--out",
@@ -88,38 +88,24 @@ def _write_outputs(scenario, plan, fmt: str, out: str | None, altitude: float) -
     from gcs import export
 
     if fmt == "json":
-        text = json.dumps(plan.to_dict(), indent=2)
-        return _emit(text, out)
-    if fmt == "geojson":
-        return _emit(json.dumps(export.to_geojson(plan, scenario), indent=2), out)
-    if plan.origin is None:
+        return _emit(json.dumps(plan.to_dict(), indent=2), out)
+    if fmt != "geojson" and plan.origin is None:
         raise PlanningError(
-            f"--format {fmt} needs WGS84 coordinates: give the scenario an "
-            "origin {lat, lon} (or use GeoJSON/KML input)",
+            f"--format {fmt} needs WGS84 coordinates: give the scenario an origin "
+            "{lat, lon} (or use GeoJSON/KML input)",
             field="origin",
         )
-    files = (
-        export.to_qgc_plans(plan, altitude=altitude)
-        if fmt == "plan"
-        else export.to_waypoints(plan, altitude=altitude)
-    )
-    ext = ".plan" if fmt == "plan" else ".waypoints"
-    if out is None:
-        if fmt == "plan":
-            return _emit(json.dumps(files, indent=2), None)
-        raise PlanningError("--format waypoints writes one file per UAV: give --out PREFIX")
-    written = []
-    base = Path(out)
-    for uav_id, content in files.items():
-        if base.is_dir() or out.endswith("/"):
-            base.mkdir(parents=True, exist_ok=True)
-            target = base / f"{uav_id}{ext}"
-        else:
-            target = base.with_name(f"{base.name}-{uav_id}{ext}")
-        text = content if isinstance(content, str) else json.dumps(content, indent=2)
-        target.write_text(text)
-        written.append(target)
-    return written
+    if out is not None:
+        target = Path(out)
+        if out.endswith("/"):
+            target.mkdir(parents=True, exist_ok=True)
+        return export.write_export(plan, fmt, target, scenario, altitude=altitude)
+    content = export.export(plan, fmt, scenario, altitude=altitude)
+    if isinstance(content, dict):
+        if fmt == "waypoints":
+            raise PlanningError("--format waypoints writes one file per UAV: give --out PREFIX")
+        content = json.dumps({k: json.loads(v) for k, v in content.items()}, indent=2)
+    return _emit(content, None)
 
 
 def _emit(text: str, out: str | None) -> list[Path]:

@@ -1,0 +1,1 @@
+"""Benchmarks (``gcs bench tables|plants|speed``): figures printed, never asserted in tests."""
