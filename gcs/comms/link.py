@@ -69,6 +69,8 @@ class Link:
 
     async def open(self) -> Link:
         self.transport = await open_transport(self.url, self._on_data)
+        if self.url.kind in ("udpin", "tcpin") and self.url.port == 0 and self.local_address:
+            self.name = f"{self.url.kind}:{self.url.host}:{self.local_address[1]}"
         if self.heartbeat_hz > 0:
             self._heartbeat_task = asyncio.create_task(self._heartbeat(), name=f"hb {self.name}")
         return self

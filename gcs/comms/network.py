@@ -59,7 +59,7 @@ class Network:
         self.auto_discover = discover
         self.links: list[Link] = []
         self.vehicles: dict[int, Vehicle] = {}
-        self.liveness = Liveness(link_timeout)  # keys: (link name, system)
+        self.liveness = Liveness(link_timeout)  # keys: (Link, system)
         self._vehicle_lost: set[int] = set()
         self._subscribers: list[asyncio.Queue] = []
         self.message_listeners: list[Callable[[Link, Any], None]] = []
@@ -101,7 +101,7 @@ class Network:
         system = msg.get_srcSystem()
         if msg.get_type() == "HEARTBEAT" and is_vehicle_heartbeat(msg):
             now = time.monotonic()
-            for ev in self.liveness.beat((link.name, system), now):
+            for ev in self.liveness.beat((link, system), now):
                 self.emit("link_restored_on", system, {"link": link.name, "silent_s": ev.silent_s})
             if system in self._vehicle_lost:
                 self._vehicle_lost.discard(system)
@@ -123,14 +123,14 @@ class Network:
             listener(link, msg)
 
     def alive_on(self, link: Link, system: int) -> bool:
-        return self.liveness.alive((link.name, system))
+        return self.liveness.alive((link, system))
 
     def heartbeat_age(self, system: int) -> float | None:
         now = time.monotonic()
         ages = [
-            self.liveness.age((link.name, system), now)
+            self.liveness.age((link, system), now)
             for link in self.links
-            if (link.name, system) in self.liveness.last
+            if (link, system) in self.liveness.last
         ]
         return min(ages) if ages else None
 
@@ -138,8 +138,8 @@ class Network:
         while True:
             await asyncio.sleep(0.2)
             for ev in self.liveness.poll(time.monotonic()):
-                link_name, system = ev.key
-                self.emit("link_lost_on", system, {"link": link_name})
+                link, system = ev.key
+                self.emit("link_lost_on", system, {"link": link.name})
                 vehicle = self.vehicles.get(system)
                 if vehicle is None or system in self._vehicle_lost:
                     continue
