@@ -1,0 +1,139 @@
+"""`sim-vehicle`: N emulated quadrotors speaking MAVLink 2, in one process.
+
+    sim-vehicle --count 3 --autopilot px4 --home 40.4168,-3.7038,650 \
+        --connect udpout:127.0.0.1:14550 --speedup 5 --wind medium --log runs/1
+
+Prints one READY line per vehicle on stdout once its socket is open; stops cleanly on
+SIGINT/SIGTERM. Bad arguments: one line on stderr, exit code 2. A socket that cannot be opened
+(e.g. port in use): one line on stderr, exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import signal
+import sys
+
+from sim_vehicle.geo import parse_home
+from sim_vehicle.runner import SimConfig, Simulation
+from sim_vehicle.transport import TransportError, parse_url
+
+PROG = "sim-vehicle"
+WINDS = ("none", "light", "medium", "strong")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        sys.stderr.write(f"{PROG}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="MAVLink quadrotor emulator (paper dynamics + ASMC).")
+    p.add_argument("--count", type=int, default=1, help="number of vehicles (default 1)")
+    p.add_argument("--sysid-start", type=int, default=1, help="system id of the first vehicle")
+    p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    p.add_argument("--home", required=True, help="LAT,LON,ALT of the first vehicle's home")
+    p.add_argument("--spacing", type=float, default=5.0, help="metres between homes (east)")
+    p.add_argument(
+        "--connect", required=True, help="udpout:HOST:PORT | udpin:HOST:PORT | tcpin:HOST:PORT"
+    )
+    p.add_argument("--speedup", type=float, default=1.0, help="sim time / wall time")
+    p.add_argument("--wind", choices=WINDS, default="none")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--log", metavar="DIR", help="write true and desired trajectories here")
+    p.add_argument("--port-per-vehicle", action="store_true", help="vehicle k uses PORT + k")
+    p.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
+    p.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="initial parameter value"
+    )
+    return p
+
+
+def config_from_args(argv: list[str] | None) -> SimConfig:
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    try:
+        home = parse_home(a.home)
+        url = parse_url(a.connect)
+    except ValueError as e:
+        parser.error(str(e))
+    if a.count < 1 or a.count > 250:
+        parser.error(f"--count must be 1..250, got {a.count}")
+    if a.sysid_start < 1 or a.sysid_start + a.count - 1 > 254:
+        parser.error(
+            f"system ids {a.sysid_start}..{a.sysid_start + a.count - 1} must lie in 1..254"
+        )
+    if not a.speedup > 0 or a.speedup > 1000:
+        parser.error(f"--speedup must be in (0, 1000], got {a.speedup}")
+    if not a.spacing >= 0:
+        parser.error(f"--spacing must be >= 0, got {a.spacing}")
+    if a.port_per_vehicle and url.port + a.count - 1 > 65535:
+        parser.error(f"--port-per-vehicle needs ports {url.port}..{url.port + a.count - 1}")
+    params: dict[str, float] = {}
+    from sim_vehicle.parameters import TABLES
+
+    names = {d.name for d in TABLES[a.autopilot]}
+    for kv in a.param:
+        name, sep, value = kv.partition("=")
+        try:
+            v = float(value)
+        except ValueError:
+            v = None
+        if not sep or v is None:
+            parser.error(f"--param must be NAME=NUMBER, got {kv!r}")
+        if name not in names:
+            parser.error(f"--param: {a.autopilot} has no parameter {name!r}")
+        params[name] = v
+    return SimConfig(
+        count=a.count,
+        sysid_start=a.sysid_start,
+        autopilot=a.autopilot,
+        home=home,
+        spacing=a.spacing,
+        url=url,
+        speedup=a.speedup,
+        wind=a.wind,
+        seed=a.seed,
+        log_dir=a.log,
+        port_per_vehicle=a.port_per_vehicle,
+        controller=a.controller,
+        params=params,
+    )
+
+
+async def _amain(cfg: SimConfig) -> int:
+    try:
+        sim = Simulation(cfg)
+    except OSError as e:
+        sys.stderr.write(f"{PROG}: error: cannot write the log: {e}\n")
+        return 1
+    try:
+        await sim.start()
+    except TransportError as e:
+        sim.close()
+        sys.stderr.write(f"{PROG}: error: {e}\n")
+        return 1
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, sim.stop_event.set)
+    for line in sim.ready_lines():
+        print(line, flush=True)
+    await sim.run()
+    sys.stderr.write(f"{PROG}: stopped at sim t={sim.fleet.t:.1f} s\n")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    cfg = config_from_args(argv)
+    try:
+        return asyncio.run(_amain(cfg))
+    except KeyboardInterrupt:
+        return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

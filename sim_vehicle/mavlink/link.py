@@ -1,0 +1,281 @@
+"""One vehicle on the wire: routes decoded messages to its services, gathers what to send.
+
+`VehicleLink` owns the vehicle's autopilot, parameter table and mission store, and the MAVLink
+services over them. The runner feeds it the core's state (`step`) and the wall clock (`poll`);
+the transport feeds it decoded messages (`handle`) and takes the encoded bytes from `out`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from sim_vehicle.autopilot import Autopilot, VehicleState
+from sim_vehicle.core.frames import rates_flu_to_frd
+from sim_vehicle.geo import LocalFrame
+from sim_vehicle.guidance import Vec
+from sim_vehicle.mavlink import messages
+from sim_vehicle.mavlink.commands import Command, CommandServer
+from sim_vehicle.mavlink.dialect import Encoder
+from sim_vehicle.mavlink.mission import MissionServer
+from sim_vehicle.mavlink.params import ParamServer
+from sim_vehicle.mavlink.telemetry import TelemetrySchedule
+from sim_vehicle.missions import MissionItem, MissionStore
+from sim_vehicle.parameters import ParamTable
+from sim_vehicle.personas import Persona
+
+M = mav
+OUR_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1)
+MISSION_MSGS = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_ACK",
+        "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_CLEAR_ALL",
+        "MISSION_SET_CURRENT",
+    }
+)
+
+
+class VehicleLink:
+    def __init__(
+        self,
+        sysid: int,
+        persona: Persona,
+        frame: LocalFrame,
+        home: Vec,
+        wall: float = 0.0,
+        param_overrides: dict[str, float] | None = None,
+    ) -> None:
+        self.sysid, self.persona, self.frame = sysid, persona, frame
+        self.params = ParamTable(persona.name, param_overrides)
+        self.params.set_readonly(
+            "SYSID_THISMAV" if persona.name == "ardupilot" else "MAV_SYS_ID", sysid
+        )
+        self.store = MissionStore()
+        self.ap = Autopilot(persona, self.params, frame, home, self.store)
+        self.mission = MissionServer(self.store, self._home_item, self.ap.set_current)
+        self.param_srv = ParamServer(self.params)
+        self.cmds = CommandServer(self._handlers())
+        self.telemetry = TelemetrySchedule(start=wall)
+        self.encoder = Encoder(sysid)
+        self.state = VehicleState(0.0, home, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, None)
+        self.rates: Vec = (0.0, 0.0, 0.0)
+        self.motors = False
+        self.out: list[bytes] = []
+        self._shown = (self.ap.mode, self.ap.armed)
+
+    # ------------------------------------------------------------------ plumbing
+    def send(self, msg) -> None:
+        self.out.append(self.encoder.encode(msg))
+
+    def rates_frd(self) -> Vec:
+        return rates_flu_to_frd(*self.rates)
+
+    def step(self, state: VehicleState, rates: Vec, wall: float):
+        """Guidance tick: store the core's state, run the autopilot, return (reference, motors)."""
+        self.state, self.rates = state, rates
+        ref, self.motors = self.ap.update(state, wall)
+        return ref, self.motors
+
+    def accepts(self, msg) -> bool:
+        """Is this message for us? Other targets and our own echoes are ignored."""
+        if msg.get_srcSystem() == self.sysid:
+            return False
+        ts = getattr(msg, "target_system", 0)
+        if ts not in (0, self.sysid):
+            return False
+        tc = getattr(msg, "target_component", 0)
+        return tc in OUR_COMPONENTS or (
+            msg.get_type() in MISSION_MSGS and tc == M.MAV_COMP_ID_MISSIONPLANNER
+        )
+
+    def handle(self, msg, wall: float) -> None:
+        if not self.accepts(msg):
+            return
+        self._wall = wall
+        t = msg.get_type()
+        out: list = []
+        if t == "HEARTBEAT":
+            self.ap.gcs_heartbeat(msg.get_srcSystem(), msg.type, wall)
+        elif t in ("COMMAND_LONG", "COMMAND_INT"):
+            out = self.cmds.handle(msg, wall)
+        elif t in MISSION_MSGS:
+            out = self.mission.handle(msg, wall)
+        elif t.startswith("PARAM_"):
+            out = self.param_srv.handle(msg)
+        elif t == "SET_MODE":
+            out = [self._set_mode_msg(msg)]
+        elif t == "REQUEST_DATA_STREAM":
+            self.telemetry.request_stream(
+                msg.req_stream_id, msg.req_message_rate, bool(msg.start_stop), wall
+            )
+        elif t == "TIMESYNC" and msg.tc1 == 0:
+            out = [M.MAVLink_timesync_message(int(wall * 1e9), msg.ts1)]
+        for m in out:
+            if isinstance(m, tuple):  # MISSION_SET_CURRENT outcome
+                if not m[1]:
+                    self.send(
+                        messages.statustext(
+                            M.MAV_SEVERITY_ERROR, "Mission set current: invalid item"
+                        )
+                    )
+                self.send(messages.mission_current(self))
+            else:
+                self.send(m)
+
+    def poll(self, wall: float) -> None:
+        """Autopilot events, protocol retries and the telemetry that is due, into `out`."""
+        current = False
+        for ev in self.ap.events:
+            kind = ev[0]
+            if kind == "text":
+                self.send(messages.statustext(ev[1], ev[2]))
+            elif kind == "reached":
+                self.send(M.MAVLink_mission_item_reached_message(ev[1]))
+            elif kind == "current":
+                current = True
+            elif kind == "camera":
+                self.send(M.MAVLink_camera_trigger_message(int(self.state.t * 1e6), ev[1]))
+        self.ap.events.clear()
+        if current:
+            self.send(messages.mission_current(self))
+        shown = (self.ap.mode, self.ap.armed)
+        if shown != self._shown:
+            self._shown = shown
+            self.send(messages.heartbeat(self))
+        for m in self.mission.poll(wall):
+            self.send(m)
+        for m in self.param_srv.poll():
+            self.send(m)
+        for msg_id in self.telemetry.due(wall):
+            if msg_id == M.MAVLINK_MSG_ID_MISSION_CURRENT and current:
+                continue
+            self.send(messages.BUILDERS[msg_id](self))
+
+    def _home_item(self) -> MissionItem | None:
+        if not self.persona.home_is_item0:
+            return None
+        lat, lon, alt = self.frame.to_global(*self.ap.home)
+        return MissionItem(
+            0, M.MAV_FRAME_GLOBAL, M.MAV_CMD_NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0,
+            round(lat * 1e7), round(lon * 1e7), alt,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ commands
+    def _set_mode_msg(self, msg):
+        cm = int(msg.custom_mode)
+        if self.persona.name == "px4":
+            custom = self.persona.decode_mode(msg.base_mode, (cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
+        else:
+            custom = self.persona.decode_mode(msg.base_mode, cm)
+        result = M.MAV_RESULT_DENIED if custom is None else self.ap.set_mode(custom)
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        return M.MAVLink_command_ack_message(
+            M.MAVLINK_MSG_ID_SET_MODE, result, 0, 0, src[0], src[1]
+        )
+
+    def _target(self, c: Command, alt_default: float) -> Vec | None:
+        """ENU point of a positional command (NaN / 0 lat-lon: here; NaN alt: current)."""
+        here = self.state.pos
+        if any(math.isnan(v) for v in (c.p5, c.p6)) or (c.p5 == 0 and c.p6 == 0):
+            x, y = here[0], here[1]
+        else:
+            x, y, _ = self.frame.to_local(c.p5, c.p6)
+        if math.isnan(c.p7):
+            z = alt_default
+        elif c.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+            z = c.p7
+        else:
+            z = c.p7 - self.frame.alt0
+        return x, y, z
+
+    def _handlers(self) -> dict:
+        ap, ok = self.ap, M.MAV_RESULT_ACCEPTED
+
+        def arm(c: Command):
+            force = round(c.p2) == 21196
+            return (ap.arm(force) if c.p1 >= 0.5 else ap.disarm(force)), []
+
+        def takeoff(c: Command):
+            alt = c.p7
+            if self.persona.name == "px4" and math.isfinite(alt):
+                alt -= self.frame.alt0  # PX4's takeoff altitude is AMSL
+            return ap.takeoff(alt), []
+
+        def set_mode(c: Command):
+            custom = self.persona.decode_mode(int(c.p1), int(c.p2), int(c.p3))
+            return (M.MAV_RESULT_DENIED if custom is None else ap.set_mode(custom)), []
+
+        def rtl(c: Command):
+            return ap.set_mode(self.persona.custom_mode("rtl")), []
+
+        def land(c: Command):
+            return ap.set_mode(self.persona.custom_mode("land")), []
+
+        def mission_start(c: Command):
+            return ap.mission_start(int(c.p1) if math.isfinite(c.p1) else 0), []
+
+        def reposition(c: Command):
+            target = self._target(c, self.state.pos[2])
+            return ap.reposition(target, c.p1 if c.p1 > 0 else None), []
+
+        def set_current(c: Command):
+            if int(c.p2) == 1:
+                ap.run.restart()
+                ap.events.append(("current",))
+            if c.p1 >= 0 and not ap.set_current(int(c.p1)):
+                return M.MAV_RESULT_DENIED, []
+            return ok, []
+
+        def change_speed(c: Command):
+            return ap.change_speed(c.p2), []
+
+        def pause_continue(c: Command):
+            if int(c.p1) == 0:
+                prefer = "AUTO.LOITER" if self.persona.name == "px4" else "BRAKE"
+                return ap.set_mode(self.persona.custom_mode("hold", prefer=prefer)), []
+            return ap.set_mode(self.persona.custom_mode("auto")), []
+
+        def message(msg_id: int):
+            build = messages.BUILDERS.get(msg_id)
+            return (ok, [build(self)]) if build else (M.MAV_RESULT_UNSUPPORTED, [])
+
+        def set_interval(c: Command):
+            now = self._wall
+            return (
+                ok
+                if self.telemetry.set_interval(int(c.p1), c.p2, now)
+                else M.MAV_RESULT_UNSUPPORTED
+            ), []
+
+        def get_interval(c: Command):
+            mid = int(c.p1)
+            return ok, [M.MAVLink_message_interval_message(mid, self.telemetry.interval_us(mid))]
+
+        return {
+            M.MAV_CMD_COMPONENT_ARM_DISARM: arm,
+            M.MAV_CMD_NAV_TAKEOFF: takeoff,
+            M.MAV_CMD_DO_SET_MODE: set_mode,
+            M.MAV_CMD_NAV_RETURN_TO_LAUNCH: rtl,
+            M.MAV_CMD_NAV_LAND: land,
+            M.MAV_CMD_MISSION_START: mission_start,
+            M.MAV_CMD_DO_REPOSITION: reposition,
+            M.MAV_CMD_DO_SET_MISSION_CURRENT: set_current,
+            M.MAV_CMD_DO_CHANGE_SPEED: change_speed,
+            M.MAV_CMD_DO_PAUSE_CONTINUE: pause_continue,
+            M.MAV_CMD_SET_MESSAGE_INTERVAL: set_interval,
+            M.MAV_CMD_GET_MESSAGE_INTERVAL: get_interval,
+            M.MAV_CMD_REQUEST_MESSAGE: lambda c: message(int(c.p1)),
+            M.MAV_CMD_GET_HOME_POSITION: lambda c: message(M.MAVLINK_MSG_ID_HOME_POSITION),
+            M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda c: message(
+                M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            ),
+        }
+
+    _wall = 0.0

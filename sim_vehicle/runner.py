@@ -1,0 +1,146 @@
+"""The simulation loop: one Fleet, N vehicle links, their sockets, one asyncio loop.
+
+Sim time advances `speedup` times faster than the wall clock. Each wall tick the runner steps
+the core in guidance chunks (`GUIDANCE_STEPS` physics steps of 2 ms, so the autopilot runs at
+100 Hz sim) until sim time catches up with the wall clock, then lets every link poll (events,
+protocol retries, telemetry) and flushes the sockets. If the machine cannot keep up, sim time
+falls behind instead of bursting: the lag is dropped beyond MAX_LAG wall seconds.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from dataclasses import dataclass, field
+
+from sim_vehicle.autopilot import VehicleState
+from sim_vehicle.core import Fleet
+from sim_vehicle.geo import LocalFrame
+from sim_vehicle.mavlink.link import VehicleLink
+from sim_vehicle.personas import PERSONAS
+from sim_vehicle.trajlog import TrajectoryLog
+from sim_vehicle.transport import Endpoint, Url
+
+GUIDANCE_STEPS = 5
+TICK = 0.01  # wall s between polls
+MAX_LAG = 0.5  # wall s of sim lag tolerated before re-anchoring the clock
+SLICE = 0.03  # wall s of physics per tick at most, so sockets stay responsive
+LOG_EVERY = 10  # guidance ticks between trajectory log rows (10 Hz sim)
+
+
+@dataclass
+class SimConfig:
+    count: int = 1
+    sysid_start: int = 1
+    autopilot: str = "ardupilot"
+    home: LocalFrame = field(default_factory=lambda: LocalFrame(40.4168, -3.7038, 650.0))
+    spacing: float = 5.0
+    url: Url = field(default_factory=lambda: Url("udpout", "127.0.0.1", 14550))
+    speedup: float = 1.0
+    wind: str = "none"
+    seed: int = 0
+    log_dir: str | None = None
+    port_per_vehicle: bool = False
+    controller: str = "asmc"
+    params: dict[str, float] = field(default_factory=dict)
+
+
+class Simulation:
+    def __init__(self, cfg: SimConfig) -> None:
+        self.cfg = cfg
+        persona = PERSONAS[cfg.autopilot]
+        self.fleet = Fleet(n=cfg.count, controller=cfg.controller, wind=cfg.wind, seed=cfg.seed)
+        wall = time.monotonic()
+        self.links: list[VehicleLink] = []
+        for i in range(cfg.count):
+            home = (i * cfg.spacing, 0.0, 0.0)
+            self.fleet.reset(i, position=home, yaw=math.pi / 2)  # facing north
+            link = VehicleLink(cfg.sysid_start + i, persona, cfg.home, home, wall, cfg.params)
+            # stagger telemetry so N vehicles do not send in one burst
+            for k in link.telemetry.due_at:
+                link.telemetry.due_at[k] = wall + (i % 50) * 0.002
+            self.links.append(link)
+        if cfg.port_per_vehicle:
+            self.endpoints = [Endpoint(self.url_of(i), [lk]) for i, lk in enumerate(self.links)]
+        else:
+            self.endpoints = [Endpoint(cfg.url, self.links)]
+        self.log = (
+            TrajectoryLog(cfg.log_dir, [lk.sysid for lk in self.links]) if cfg.log_dir else None
+        )
+        self._ticks = 0
+        self.stop_event = asyncio.Event()
+        self.lag_dropped = 0.0
+
+    def url_of(self, i: int) -> Url:
+        u = self.cfg.url
+        return u.with_port(u.port + i) if self.cfg.port_per_vehicle else u
+
+    async def start(self) -> None:
+        opened = []
+        try:
+            for ep in self.endpoints:
+                await ep.start()
+                opened.append(ep)
+        except Exception:
+            for ep in opened:
+                ep.close()
+            raise
+
+    def ready_lines(self) -> list[str]:
+        out = []
+        for i, lk in enumerate(self.links):
+            lat, lon, alt = lk.frame.to_global(*lk.ap.home)
+            out.append(
+                f"READY sysid={lk.sysid} autopilot={lk.persona.name} url={self.url_of(i)} "
+                f"home={lat:.7f},{lon:.7f},{alt:.2f}"
+            )
+        return out
+
+    # ------------------------------------------------------------------ stepping
+    def guidance_tick(self, wall: float) -> None:
+        f = self.fleet
+        log = self.log is not None and self._ticks % LOG_EVERY == 0
+        for i, lk in enumerate(self.links):
+            s = VehicleState(
+                f.t, f.position(i), f.velocity(i), f.attitude(i), f.on_ground(i), f.battery(i)
+            )
+            ref, motors = lk.step(s, f.angular_rates(i), wall)
+            f.set_reference(i, ref)
+            f.set_motors_enabled(i, motors)
+            if log:
+                self.log.write(i, s, ref, f.wind_velocity(i), lk.ap)
+        f.step(GUIDANCE_STEPS)
+        self._ticks += 1
+
+    async def run(self) -> None:
+        """Run until `stop_event` is set."""
+        chunk = GUIDANCE_STEPS * self.fleet.dt
+        speed = self.cfg.speedup
+        wall0, sim0 = time.monotonic(), self.fleet.t
+        try:
+            while not self.stop_event.is_set():
+                now = time.monotonic()
+                target = sim0 + (now - wall0) * speed
+                deadline = now + SLICE
+                while self.fleet.t + chunk <= target + 1e-9 and time.monotonic() < deadline:
+                    self.guidance_tick(now)
+                lag = (target - self.fleet.t) / speed
+                if lag > MAX_LAG:
+                    self.lag_dropped += lag
+                    wall0, sim0 = time.monotonic(), self.fleet.t
+                now = time.monotonic()
+                for lk in self.links:
+                    lk.poll(now)
+                for ep in self.endpoints:
+                    ep.flush()
+                await asyncio.sleep(max(0.0, TICK - (time.monotonic() - now)))
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        for ep in self.endpoints:
+            ep.close()
+        if self.log is not None:
+            self.log.close()
+            self.log = None

@@ -1,0 +1,177 @@
+"""Sockets for the emulator (asyncio): udpout, udpin and tcpin endpoints carrying many vehicles.
+
+An `Endpoint` is one socket serving one or more `VehicleLink`s: incoming bytes are decoded per
+peer and offered to every link (each keeps what is addressed to it); outgoing frames go to every
+known peer. `udpout:HOST:PORT` sends to a ground station listening there and also answers any
+address that talks back; `udpin:HOST:PORT` listens and answers whoever sent to it; `tcpin:` is
+a listening TCP server. Errors opening a socket raise `TransportError` with a one-line reason.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import errno
+import socket
+import time
+from dataclasses import dataclass
+
+from sim_vehicle.mavlink.dialect import Decoder
+
+SCHEMES = ("udpout", "udpin", "tcpin")
+MAX_DATAGRAM = 1200  # bytes of frames packed into one UDP datagram
+
+
+class TransportError(Exception):
+    """A socket could not be opened (bad URL, address in use, ...)."""
+
+
+@dataclass(frozen=True)
+class Url:
+    scheme: str
+    host: str
+    port: int
+
+    def with_port(self, port: int) -> Url:
+        return Url(self.scheme, self.host, port)
+
+    def __str__(self) -> str:
+        return f"{self.scheme}:{self.host}:{self.port}"
+
+
+def parse_url(text: str) -> Url:
+    """'udpout:HOST:PORT' | 'udpin:HOST:PORT' | 'tcpin:HOST:PORT' (also with '://')."""
+    t = text.strip().replace("://", ":")
+    parts = t.split(":")
+    if len(parts) != 3 or parts[0] not in SCHEMES:
+        raise ValueError(
+            f"--connect must be udpout:HOST:PORT, udpin:HOST:PORT or tcpin:HOST:PORT, got {text!r}"
+        )
+    scheme, host, port_s = parts
+    host = host or "0.0.0.0"
+    try:
+        port = int(port_s)
+    except ValueError:
+        raise ValueError(f"--connect port must be a number, got {port_s!r}") from None
+    if not 1 <= port <= 65535:
+        raise ValueError(f"--connect port out of range 1..65535: {port}")
+    return Url(scheme, host, port)
+
+
+class Endpoint:
+    """One socket and the vehicles behind it."""
+
+    def __init__(self, url: Url, links: list) -> None:
+        self.url, self.links = url, links
+        self.peers: dict = {}  # address or writer -> Decoder
+        self._udp: asyncio.DatagramTransport | None = None
+        self._server: asyncio.AbstractServer | None = None
+        self._writers: set = set()
+        self.rx_messages = 0
+
+    async def start(self) -> None:
+        loop = asyncio.get_running_loop()
+        u = self.url
+        try:
+            if u.scheme == "udpout":
+                addr = (socket.gethostbyname(u.host), u.port)
+                self._udp, _ = await loop.create_datagram_endpoint(
+                    lambda: _Udp(self), local_addr=("0.0.0.0", 0), family=socket.AF_INET
+                )
+                self.peers[addr] = Decoder()
+            elif u.scheme == "udpin":
+                self._udp, _ = await loop.create_datagram_endpoint(
+                    lambda: _Udp(self), local_addr=(u.host, u.port), family=socket.AF_INET
+                )
+            else:
+                self._server = await asyncio.start_server(
+                    self._on_tcp, u.host, u.port, family=socket.AF_INET
+                )
+        except OSError as e:
+            if e.errno == errno.EADDRINUSE:
+                raise TransportError(
+                    f"cannot open {u}: address already in use (is another simulator running?)"
+                ) from None
+            raise TransportError(f"cannot open {u}: {e.strerror or e}") from None
+
+    def close(self) -> None:
+        if self._udp is not None:
+            self._udp.close()
+        if self._server is not None:
+            self._server.close()
+        for w in list(self._writers):
+            w.close()
+
+    # ------------------------------------------------------------------ receive
+    def deliver(self, msgs: list) -> None:
+        wall = time.monotonic()
+        for m in msgs:
+            self.rx_messages += 1
+            for link in self.links:
+                try:
+                    link.handle(m, wall)
+                except Exception:  # one odd message must never stop the simulator
+                    continue
+
+    def on_datagram(self, data: bytes, addr) -> None:
+        dec = self.peers.get(addr)
+        if dec is None:
+            dec = self.peers[addr] = Decoder()
+        self.deliver(dec.feed_datagram(data))
+
+    async def _on_tcp(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        dec = Decoder()
+        self._writers.add(writer)
+        try:
+            while True:
+                data = await reader.read(4096)
+                if not data:
+                    break
+                self.deliver(dec.feed(data))
+        except (ConnectionError, OSError):
+            pass
+        finally:
+            self._writers.discard(writer)
+            writer.close()
+
+    # ------------------------------------------------------------------ send
+    def flush(self) -> None:
+        """Send every link's pending frames to every peer, packed into datagrams."""
+        chunks: list[bytes] = []
+        for link in self.links:
+            if link.out:
+                chunks.extend(link.out)
+                link.out.clear()
+        if not chunks:
+            return
+        if self._udp is not None:
+            packets, cur = [], bytearray()
+            for c in chunks:
+                if cur and len(cur) + len(c) > MAX_DATAGRAM:
+                    packets.append(bytes(cur))
+                    cur = bytearray()
+                cur += c
+            if cur:
+                packets.append(bytes(cur))
+            for addr in list(self.peers):
+                for p in packets:
+                    try:
+                        self._udp.sendto(p, addr)
+                    except OSError:
+                        break
+        else:
+            data = b"".join(chunks)
+            for w in list(self._writers):
+                if w.transport.get_write_buffer_size() > 1_000_000:
+                    continue  # a stalled client must not grow memory without bound
+                w.write(data)
+
+
+class _Udp(asyncio.DatagramProtocol):
+    def __init__(self, ep: Endpoint) -> None:
+        self.ep = ep
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.ep.on_datagram(data, addr)
+
+    def error_received(self, exc: Exception) -> None:  # e.g. ICMP port unreachable: keep going
+        pass
