@@ -1,0 +1,165 @@
+"""From a plan to MAVLink mission items, per UAV and per autopilot flavour.
+
+* ArduPilot: item 0 = home, NAV_TAKEOFF, DO_CHANGE_SPEED, the waypoints, NAV_RETURN_TO_LAUNCH.
+* PX4 and generic MAVLink vehicles (MAVSDK): the same without the home item.
+
+Positions are MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, lat/lon in degE7, altitude in metres above
+home. Each UAV flies its own altitude layer, ``altitude + layer_step * k`` for the k-th UAV of
+the plan (the paper's 5 m separation), unless ``layer_step`` is 0 or an altitude is given per
+UAV. Camera triggers are the payload's business: a :class:`CameraHook` may put items before
+and after each waypoint; without one the mission has none.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from gcs.comms.dialect import mavlink
+from gcs.comms.items import FRAME_REL_ALT_INT, MissionItem
+from gcs.errors import PlanningError
+from gcs.geo import LocalFrame
+from gcs.planning.types import Origin
+
+FRAME_MISSION = mavlink.MAV_FRAME_MISSION
+FLAVOURS = ("ardupilot", "px4", "generic")
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    altitude: float = 20.0  # m above home, of the first UAV's layer
+    layer_step: float = 5.0  # m between consecutive UAVs' layers; 0 puts all at ``altitude``
+    altitudes: Mapping[str, float] = field(default_factory=dict)  # per-UAV override, m
+    speed: float = 5.0  # m/s ground speed
+    acceptance_radius: float = 2.0  # m, NAV_WAYPOINT param2
+    return_to_launch: bool = True
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One plan waypoint: local metres and WGS84 degrees, altitude above home."""
+
+    index: int
+    x: float
+    y: float
+    lat: float
+    lon: float
+    alt: float
+
+
+class CameraHook(Protocol):
+    """Items to insert before and after plan waypoint ``wp`` of ``uav_id``."""
+
+    def __call__(
+        self, uav_id: str, wp: Waypoint, route: Sequence[Waypoint]
+    ) -> tuple[list[MissionItem], list[MissionItem]]: ...
+
+
+@dataclass
+class VehicleMission:
+    uav_id: str
+    flavour: str
+    altitude: float
+    items: list[MissionItem]
+    waypoints: list[Waypoint]
+    waypoint_seqs: list[int]  # mission seq of each plan waypoint
+
+    @property
+    def route_lonlat(self) -> list[tuple[float, float]]:
+        return [(w.lon, w.lat) for w in self.waypoints]
+
+
+def _deg_e7(value: float) -> int:
+    return round(value * 1e7)
+
+
+def _nav(command: int, wp_lat: float, wp_lon: float, alt: float, *params: float) -> MissionItem:
+    p = [*params, 0.0, 0.0, 0.0, 0.0][:4]
+    return MissionItem(command, FRAME_REL_ALT_INT, *p, x=_deg_e7(wp_lat), y=_deg_e7(wp_lon), z=alt)
+
+
+def mission_for_route(
+    uav_id: str,
+    route_xy: Sequence[Sequence[float]],
+    frame: LocalFrame,
+    flavour: str,
+    altitude: float,
+    options: MissionOptions = MissionOptions(),
+    camera: CameraHook | None = None,
+    home_xy: Sequence[float] | None = None,
+) -> VehicleMission:
+    """The mission of one UAV flying ``route_xy`` (local ENU metres) at ``altitude``."""
+    if flavour not in FLAVOURS:
+        raise PlanningError(f"unknown autopilot flavour {flavour!r}; use one of {FLAVOURS}")
+    if not route_xy:
+        raise PlanningError("route has no waypoints", f"uavs[{uav_id}].waypoints")
+    lonlat = frame.points_to_wgs84(route_xy, field=f"uavs[{uav_id}].waypoints")
+    route = [
+        Waypoint(i, float(p[0]), float(p[1]), float(ll[1]), float(ll[0]), altitude)
+        for i, (p, ll) in enumerate(zip(route_xy, lonlat, strict=True))
+    ]
+    hx, hy = home_xy if home_xy is not None else (route[0].x, route[0].y)
+    home_lon, home_lat = frame.to_wgs84(float(hx), float(hy))
+    yaw = 0.0 if flavour == "ardupilot" else math.nan  # PX4: NaN keeps the heading mode
+
+    items: list[MissionItem] = []
+    if flavour == "ardupilot":
+        items.append(_nav(mavlink.MAV_CMD_NAV_WAYPOINT, home_lat, home_lon, 0.0))
+    items.append(_nav(mavlink.MAV_CMD_NAV_TAKEOFF, home_lat, home_lon, altitude, 0, 0, 0, yaw))
+    items.append(
+        MissionItem(mavlink.MAV_CMD_DO_CHANGE_SPEED, FRAME_MISSION, 1.0, options.speed, -1.0)
+    )
+    seqs = []
+    for wp in route:
+        before, after = camera(uav_id, wp, route) if camera else ([], [])
+        items.extend(before)
+        seqs.append(len(items))
+        items.append(
+            _nav(mavlink.MAV_CMD_NAV_WAYPOINT, wp.lat, wp.lon, altitude, 0.0,
+                 options.acceptance_radius, 0.0, yaw)
+        )  # fmt: skip
+        items.extend(after)
+    if options.return_to_launch:
+        items.append(MissionItem(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, FRAME_MISSION))
+    return VehicleMission(uav_id, flavour, altitude, items, route, seqs)
+
+
+def plan_origin(plan: Mapping[str, Any]) -> Origin:
+    origin = plan.get("origin")
+    if not isinstance(origin, Mapping) or "lat" not in origin or "lon" not in origin:
+        raise PlanningError(
+            "the plan needs an origin {lat, lon, alt} to place it on Earth", "origin"
+        )
+    try:
+        return Origin(float(origin["lat"]), float(origin["lon"]), float(origin.get("alt", 0.0)))
+    except (TypeError, ValueError) as exc:
+        raise PlanningError(f"origin must hold numbers: {exc}", "origin") from exc
+
+
+def plan_missions(
+    plan: Mapping[str, Any],
+    flavours: str | Mapping[str, str] = "ardupilot",
+    options: MissionOptions = MissionOptions(),
+    camera: CameraHook | None = None,
+) -> list[VehicleMission]:
+    """One :class:`VehicleMission` per UAV of ``plan`` (the plan JSON of DESIGN.md with an
+    ``origin``), in plan order. ``flavours`` is one flavour for all or one per UAV id."""
+    frame = LocalFrame(plan_origin(plan))
+    uavs = plan.get("uavs")
+    if not isinstance(uavs, list) or not uavs:
+        raise PlanningError("the plan has no UAVs", "uavs")
+    out = []
+    for k, uav in enumerate(uavs):
+        uav_id = str(uav.get("id", f"uav{k + 1}"))
+        flavour = flavours if isinstance(flavours, str) else flavours.get(uav_id, "ardupilot")
+        altitude = options.altitudes.get(uav_id, options.altitude + options.layer_step * k)
+        if altitude <= 0:
+            raise PlanningError(f"altitude {altitude} m must be above home", f"uavs[{k}]")
+        waypoints = uav.get("waypoints") or []
+        mission = mission_for_route(
+            uav_id, waypoints, frame, flavour, altitude, options, camera, uav.get("start")
+        )
+        out.append(mission)
+    return out
