@@ -4,6 +4,7 @@ Lanes run parallel to the edge e* that attains the region's minimum width W (rot
 ``n = ceil(W / l)`` lanes at spacing ``s = W / n <= l``, lane i at offset ``(i - 1/2) s`` from e*'s
 line, each clipped exactly to the region (ends on the boundary, or ``lane_end_inset`` inside).
 The entry is the lane end (first or last lane, either end) nearest the previous route point.
+Gaps the lanes leave (notches of non-convex regions) are measured and flown as excursions.
 
 Non-convex regions: a lane may cross the region several times. The lane pieces are grouped into
 cells (a piece continues a cell when it overlaps exactly one piece of the previous lane, and that
@@ -18,6 +19,7 @@ import numpy as np
 from shapely.geometry import LineString, Polygon
 
 from gcs.planning.geometry import min_width_direction, ring_array
+from gcs.planning.patterns.patching import patch_gaps
 
 
 def _lane_pieces(region: Polygon, base, u, normal, offset: float, span: tuple[float, float]):
@@ -118,4 +120,5 @@ def boustrophedon(
     if len(out) > 1:
         keep = np.concatenate([[True], np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9])
         out = out[keep]
-    return out
+    # Convex regions come out whole; lane pieces of non-convex ones can leave gaps at notches.
+    return patch_gaps(out, region, l)

@@ -23,6 +23,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
+from gcs.planning.coverage import footprint
 from gcs.planning.geometry import (
     EPS,
     area_centroid,
@@ -32,6 +33,7 @@ from gcs.planning.geometry import (
     principal_segment,
     ring_array,
 )
+from gcs.planning.patterns.patching import patch_gaps
 
 
 def spiral(
@@ -138,7 +140,6 @@ def spiral_convex(pts: np.ndarray, lane_width: float, c0: np.ndarray, finish: st
 
     rings = max(1, int(np.floor(dc_min / l)))
     path: list[np.ndarray] = []
-    flown: list[Polygon] = []  # the ring polygons Q_i
     prev_last, prev_d = n - 1, 0.0  # Line_0: the boundary line of the last edge
     prev_verts = [tuple(p) for p in pts]
     prev_labels = list(range(n))
@@ -155,24 +156,15 @@ def spiral_convex(pts: np.ndarray, lane_width: float, c0: np.ndarray, finish: st
         k_last = len(prev_labels) - 1
         seg_a, seg_b = prev_verts[k_last], prev_verts[0]
         step = np.asarray(verts[0]) if step is None else _clamp_on_edge(step, seg_a, seg_b)
-        ring_path = [step, *(np.asarray(v) for v in verts[1:])]
-        if finish == "core":
-            ring_path = _with_pokes(ring_path, l)
-        if path and finish == "core" and len(ring_path) > 1:  # the joint to the previous ring
-            ring_path = _with_pokes([path[-2], path[-1], *ring_path], l)[2:]
-        path.extend(ring_path)
+        path.append(step)
+        path.extend(np.asarray(v) for v in verts[1:])
         prev_last, prev_d, prev_verts, prev_labels = labels[-1], d, verts, labels
-        flown.append(Polygon(verts))
         i += 1
 
     if finish in ("close", "core"):
         path.append(np.asarray(prev_verts[0]))  # fly the last ring's final edge: ring closed
     if finish == "core":
-        cores = []
-        for k, q in enumerate(flown):
-            cores.extend(_residual(q, flown[k + 1 : k + 2], l))
-        if cores:
-            path.extend(_axis_from(shapely.union_all(cores), path[-1], l))
+        return patch_gaps(_dedupe(np.asarray(path)), Polygon(pts), l)
     return _dedupe(np.asarray(path))
 
 
@@ -181,8 +173,9 @@ def _residual(
 ) -> list[Polygon]:
     """What lies deeper than the footprint of ring ``ring_poly`` but out of reach of the rings
     ``inner`` nested in it (where inner edges vanished, arms that end, the centre): pieces big
-    enough to matter (at least l^2/4 and thicker than l/5). ``outer``: ``ring_poly`` is the
-    region itself (no ring flown on its boundary), so everything out of reach counts."""
+    enough to matter (l^2/4, thicker than l/5: the rounded joins of offset rings leave slivers
+    at every corner that are not worth a detour). ``outer``: ``ring_poly`` is the region
+    itself (no ring flown on its boundary), so everything out of reach counts."""
     deep = ring_poly if outer else ring_poly.buffer(-l / 2, join_style="mitre")
     if deep.is_empty:
         return []
@@ -196,8 +189,6 @@ def _axis_from(core, here, l: float) -> list[np.ndarray]:
     """Fly what is left of the centre (thinner than a lane: inradius < l/2), nearest piece first:
     its long axis when that covers the piece, else a loop around it (for bent or forked cores,
     where a single chord would miss the arms)."""
-    from gcs.planning.coverage import footprint
-
     out: list[np.ndarray] = []
     pieces = [g for g in getattr(core, "geoms", [core]) if g.area >= 1e-3 * l * l]
     while pieces:
@@ -212,37 +203,6 @@ def _axis_from(core, here, l: float) -> list[np.ndarray]:
             route = list(_loop_from(ring_array(piece), here)[0])
         out.extend(route)
         here = route[-1]
-    return out
-
-
-def _with_pokes(path: list[np.ndarray], l: float) -> list[np.ndarray]:
-    """At acute left turns (interior angle a < 90 deg) consecutive rings are l / sin(a/2) apart
-    along the bisector, more than their footprints reach (l / (2 sin(a/2)) inside the wedge
-    plus sqrt(2) l / 2 for the square image at the corner); fly out along the bisector and
-    back by the difference so the corner is covered."""
-    if len(path) < 3:
-        return path
-    out = [path[0]]
-    for k in range(1, len(path) - 1):
-        p, a, b = path[k], path[k - 1], path[k + 1]
-        u, v = p - a, b - p
-        nu, nv = np.linalg.norm(u), np.linalg.norm(v)
-        out.append(p)
-        if nu < EPS or nv < EPS:
-            continue
-        u, v = u / nu, v / nv
-        cross = u[0] * v[1] - u[1] * v[0]
-        interior = np.pi - np.arccos(np.clip(u @ v, -1.0, 1.0))
-        if cross <= 0 or interior >= np.pi / 2 - 1e-3:
-            continue
-        s_half = np.sin(interior / 2)
-        delta = l / (2 * s_half) - np.sqrt(2) * l / 2
-        bis = u - v  # points out of the corner, towards the apex
-        nb = np.linalg.norm(bis)
-        if delta <= 0.02 * l or nb < EPS:
-            continue
-        out.extend([p + delta * bis / nb, p])
-    out.append(path[-1])
     return out
 
 
@@ -332,8 +292,6 @@ def spiral_offsets(region: Polygon, lane_width: float, here: np.ndarray, finish:
         if kids:
             # Leave the last lane width of the loop: the step-in to the inner ring covers it.
             loop = _truncate(loop, max(length - l, 0.5 * length))
-        if finish == "core":
-            loop = np.asarray(_with_pokes(list(loop), l))
         path.extend(loop)
         pos = loop[-1]
         # What lies deeper than this ring's footprint but out of reach of the inner rings (arms
@@ -370,4 +328,5 @@ def spiral_offsets(region: Polygon, lane_width: float, here: np.ndarray, finish:
             path.extend(axis)
             if axis:
                 pos = axis[-1]
-    return _dedupe(np.asarray(path))
+    out = _dedupe(np.asarray(path))
+    return patch_gaps(out, region, l) if finish == "core" else out

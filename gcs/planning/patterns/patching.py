@@ -1,0 +1,78 @@
+"""Measure what a coverage path missed and fly it: gaps are spliced into the path where it
+passes nearest, as short excursions (there and back), largest first, until the region is covered
+to ``target`` (square image footprint, see :mod:`gcs.planning.coverage`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from shapely.geometry import LineString, Polygon
+
+from gcs.planning.coverage import footprint
+from gcs.planning.geometry import principal_segment
+
+
+def _pieces(geom, min_area: float) -> list[Polygon]:
+    if geom.is_empty:
+        return []
+    return [
+        g for g in getattr(geom, "geoms", [geom]) if g.geom_type == "Polygon" and g.area > min_area
+    ]
+
+
+def _gap_route(piece: Polygon, here: np.ndarray) -> np.ndarray:
+    """How to fly one gap (thinner than a lane): its long axis, or its centre point."""
+    seg = principal_segment(piece)
+    if seg is None or np.linalg.norm(seg[-1] - seg[0]) < 1e-6:
+        c = piece.representative_point()
+        return np.asarray([[c.x, c.y]])
+    if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
+        seg = seg[::-1]
+    return seg
+
+
+def patch_gaps(
+    path: np.ndarray,
+    region: Polygon,
+    lane_width: float,
+    target: float = 0.998,
+    max_patches: int = 200,
+) -> np.ndarray:
+    """``path`` with excursions over the gaps it leaves in ``region``."""
+    l = float(lane_width)
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2 or region.area <= 0:
+        return path
+    missed = region.difference(footprint([path], l))
+    allowed = (1.0 - target) * region.area
+    gaps = sorted(
+        (g for g in _pieces(missed, 1e-3 * l * l) if not g.buffer(-0.05 * l).is_empty),
+        key=lambda g: -g.area,
+    )
+    left = missed.area
+    inserts: list[tuple[float, np.ndarray]] = []
+    line = LineString(path)
+    for g in gaps[:max_patches]:
+        if left <= allowed:
+            break
+        probe = g.representative_point()
+        s = line.project(probe)
+        at = np.asarray(line.interpolate(s).coords[0])
+        route = _gap_route(g, at)
+        inserts.append((s, np.vstack([at, route, at])))
+        left -= g.area
+    if not inserts:
+        return path
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    out: list[np.ndarray] = [path[:1]]
+    inserts.sort(key=lambda t: t[0])
+    j = 0
+    for i in range(1, len(path)):
+        while j < len(inserts) and inserts[j][0] <= cum[i]:
+            out.append(inserts[j][1])
+            j += 1
+        out.append(path[i : i + 1])
+    for _, extra in inserts[j:]:
+        out.append(extra)
+    res = np.vstack(out)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(res, axis=0), axis=1) > 1e-9])
+    return res[keep]
