@@ -219,6 +219,8 @@ class Autopilot:
         self.events.append(("current",))
 
     def _begin_mission(self) -> None:
+        if self.run.state == ACTIVE and self.queue:
+            return  # already flying it (e.g. DO_SET_MODE AUTO followed by MISSION_START)
         if self.run.state in (NOT_STARTED, COMPLETE):
             self.run.restart()
         self.run.state = ACTIVE

@@ -138,8 +138,11 @@ def validate(item: MissionItem, mission_type: int) -> int:
         math.isfinite(item.param1) and item.param1 >= 0
     ):
         return M.MAV_MISSION_INVALID_PARAM1
-    if item.command == DO_JUMP and not (math.isfinite(item.param1) and item.param1 >= 0):
-        return M.MAV_MISSION_INVALID_PARAM1
+    if item.command == DO_JUMP:
+        if not (math.isfinite(item.param1) and item.param1 >= 0):
+            return M.MAV_MISSION_INVALID_PARAM1
+        if not (math.isfinite(item.param2) and item.param2 >= -1):
+            return M.MAV_MISSION_INVALID_PARAM2
     if item.command == DO_SET_CAM_TRIGG_DIST and not (
         math.isfinite(item.param1) and item.param1 >= 0
     ):

@@ -8,12 +8,14 @@ twice. Unknown commands get MAV_RESULT_UNSUPPORTED. Commands that answer with da
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 M = mav
+log = logging.getLogger(__name__)
 DUPLICATE_WINDOW = 5.0  # s (wall)
 
 
@@ -80,6 +82,7 @@ class CommandServer:
             try:
                 result, followups = fn(cmd)
             except Exception:  # a bug in one handler must not take the vehicle down
+                log.exception("command %d failed", cmd.command)
                 result, followups = M.MAV_RESULT_FAILED, []
             self.executed += 1
         self.last[key] = (params, result, wall)

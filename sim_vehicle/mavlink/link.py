@@ -42,6 +42,11 @@ MISSION_MSGS = frozenset(
 )
 
 
+def _i(v: float, default: int = 0) -> int:
+    """A float command parameter as an int; NaN or inf ("unused") -> default."""
+    return round(v) if math.isfinite(v) else default
+
+
 class VehicleLink:
     def __init__(
         self,
@@ -199,8 +204,8 @@ class VehicleLink:
         ap, ok = self.ap, M.MAV_RESULT_ACCEPTED
 
         def arm(c: Command):
-            force = round(c.p2) == 21196
-            return (ap.arm(force) if c.p1 >= 0.5 else ap.disarm(force)), []
+            force = _i(c.p2) == 21196
+            return (ap.arm(force) if _i(c.p1) == 1 else ap.disarm(force)), []
 
         def takeoff(c: Command):
             alt = c.p7
@@ -209,7 +214,7 @@ class VehicleLink:
             return ap.takeoff(alt), []
 
         def set_mode(c: Command):
-            custom = self.persona.decode_mode(int(c.p1), int(c.p2), int(c.p3))
+            custom = self.persona.decode_mode(_i(c.p1), _i(c.p2), _i(c.p3))
             return (M.MAV_RESULT_DENIED if custom is None else ap.set_mode(custom)), []
 
         def rtl(c: Command):
@@ -219,17 +224,17 @@ class VehicleLink:
             return ap.set_mode(self.persona.custom_mode("land")), []
 
         def mission_start(c: Command):
-            return ap.mission_start(int(c.p1) if math.isfinite(c.p1) else 0), []
+            return ap.mission_start(_i(c.p1)), []
 
         def reposition(c: Command):
             target = self._target(c, self.state.pos[2])
-            return ap.reposition(target, c.p1 if c.p1 > 0 else None), []
+            return ap.reposition(target, c.p1 if math.isfinite(c.p1) and c.p1 > 0 else None), []
 
         def set_current(c: Command):
-            if int(c.p2) == 1:
+            if _i(c.p2) == 1:
                 ap.run.restart()
                 ap.events.append(("current",))
-            if c.p1 >= 0 and not ap.set_current(int(c.p1)):
+            if _i(c.p1, -1) >= 0 and not ap.set_current(_i(c.p1)):
                 return M.MAV_RESULT_DENIED, []
             return ok, []
 
@@ -237,7 +242,7 @@ class VehicleLink:
             return ap.change_speed(c.p2), []
 
         def pause_continue(c: Command):
-            if int(c.p1) == 0:
+            if _i(c.p1) == 0:
                 prefer = "AUTO.LOITER" if self.persona.name == "px4" else "BRAKE"
                 return ap.set_mode(self.persona.custom_mode("hold", prefer=prefer)), []
             return ap.set_mode(self.persona.custom_mode("auto")), []
@@ -250,12 +255,14 @@ class VehicleLink:
             now = self._wall
             return (
                 ok
-                if self.telemetry.set_interval(int(c.p1), c.p2, now)
+                if self.telemetry.set_interval(
+                    _i(c.p1, -1), c.p2 if math.isfinite(c.p2) else 0, now
+                )
                 else M.MAV_RESULT_UNSUPPORTED
             ), []
 
         def get_interval(c: Command):
-            mid = int(c.p1)
+            mid = _i(c.p1, -1)
             return ok, [M.MAVLink_message_interval_message(mid, self.telemetry.interval_us(mid))]
 
         return {
@@ -271,7 +278,7 @@ class VehicleLink:
             M.MAV_CMD_DO_PAUSE_CONTINUE: pause_continue,
             M.MAV_CMD_SET_MESSAGE_INTERVAL: set_interval,
             M.MAV_CMD_GET_MESSAGE_INTERVAL: get_interval,
-            M.MAV_CMD_REQUEST_MESSAGE: lambda c: message(int(c.p1)),
+            M.MAV_CMD_REQUEST_MESSAGE: lambda c: message(_i(c.p1, -1)),
             M.MAV_CMD_GET_HOME_POSITION: lambda c: message(M.MAVLINK_MSG_ID_HOME_POSITION),
             M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda c: message(
                 M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
