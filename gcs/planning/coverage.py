@@ -57,5 +57,6 @@ def coverage_fractions(
     cover = footprint(paths, lane_width, kind)
     out = {}
     for rid, poly in regions.items():
-        out[rid] = float(poly.intersection(cover).area / poly.area) if poly.area > 0 else 0.0
+        frac = poly.intersection(cover).area / poly.area if poly.area > 0 else 0.0
+        out[rid] = float(min(1.0, max(0.0, frac)))  # clip floating-point noise
     return out

@@ -65,9 +65,14 @@ def _cells(lanes):
 
 
 def boustrophedon(
-    region: Polygon, lane_width: float, prev_point, lane_end_inset: float = 0.0
+    region: Polygon,
+    lane_width: float,
+    prev_point,
+    lane_end_inset: float = 0.0,
+    patch: bool = True,
 ) -> np.ndarray:
-    """Waypoints (m, 2) covering ``region`` back and forth, entered nearest ``prev_point``."""
+    """Waypoints (m, 2) covering ``region`` back and forth, entered nearest ``prev_point``;
+    ``patch=False`` gives the lanes alone (the paper's comparator)."""
     l = float(lane_width)
     pts = ring_array(region)
     width, u, base = min_width_direction(pts)
@@ -121,4 +126,4 @@ def boustrophedon(
         keep = np.concatenate([[True], np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9])
         out = out[keep]
     # Convex regions come out whole; lane pieces of non-convex ones can leave gaps at notches.
-    return patch_gaps(out, region, l)
+    return patch_gaps(out, region, l) if patch else out

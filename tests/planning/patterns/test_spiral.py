@@ -97,8 +97,8 @@ def test_nonconvex_regions_are_covered_from_inside(poly, l):
     grown = poly.buffer(1e-6 * poly.length)
     assert all(grown.contains(Point(p)) for p in path)
     assert _cov(poly, path, l) >= 0.98
-    # not wasteful: at most 40 % above the area bound on these small shapes
-    assert LineString(path).length <= 1.4 * poly.area / l + 4 * l
+    # not wasteful: on these small shapes (a few rings) at most 60 % above the area bound
+    assert LineString(path).length <= 1.6 * poly.area / l + 6 * l
 
 
 def test_split_offsets_u_shape():

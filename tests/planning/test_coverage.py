@@ -1,0 +1,35 @@
+"""Coverage is measured from the paths: hand-computed cases for both footprints."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from shapely.geometry import Polygon
+
+from gcs.planning.coverage import coverage_fractions
+
+
+def test_one_lane_through_a_strip():
+    strip = Polygon([(0, 0), (100, 0), (100, 10), (0, 10)])
+    cov = coverage_fractions({"s": strip}, [[(0, 2.5), (100, 2.5)]], 5.0)
+    assert cov["s"] == pytest.approx(0.5)
+
+
+def test_square_footprint_fills_a_right_angle_corner_disk_does_not():
+    sq = Polygon([(0, 0), (10, 0), (10, 10), (0, 10)])
+    path = [(5, -10), (5, 5), (20, 5)]  # a right turn at the centre, 10 m wide image
+    square = coverage_fractions({"q": sq}, [path], 10.0)["q"]
+    disk = coverage_fractions({"q": sq}, [path], 10.0, "disk")["q"]
+    assert square == pytest.approx(1.0)
+    # disk: the corner quadrant beyond radius 5 around (5, 5) (top-left) is missed
+    missed = 25 - math.pi * 25 / 4
+    assert disk == pytest.approx(1 - missed / 100, abs=2e-3)
+
+
+def test_paths_of_several_uavs_are_united_and_outside_paths_do_not_count():
+    a = Polygon([(0, 0), (10, 0), (10, 10), (0, 10)])
+    b = Polygon([(50, 0), (60, 0), (60, 10), (50, 10)])
+    paths = [[(0, 2.5), (10, 2.5)], [(0, 7.5), (10, 7.5)], [(30, 0), (30, 50)]]
+    cov = coverage_fractions({"a": a, "b": b}, paths, 5.0)
+    assert cov == {"a": pytest.approx(1.0), "b": 0.0}
