@@ -16,7 +16,7 @@ import numpy as np
 from gcs.errors import PlanningError
 from gcs.planning.assign.costs import cv as coefficient_of_variation
 from gcs.planning.assign.costs import share_costs
-from gcs.planning.assign.exact import optimal_split_cost
+from gcs.planning.assign.exact import exact_split
 from gcs.planning.assign.registry import get_assigner
 from gcs.planning.bounds import lower_bound
 from gcs.planning.coverage import coverage_fractions
@@ -100,17 +100,17 @@ def plan(scenario: Scenario) -> Plan:
     flown = [np.asarray(u.waypoints) for u in uavs if u.waypoints]
     coverage = coverage_fractions(polys, flown, scenario.lane_width)
     bounds = lower_bound(list(polys.values()), starts, scenario.lane_width)
-    split_lb = (
-        float(assignment.info["cost"])
-        if opts.assigner == "exact"
-        else optimal_split_cost(route, starts)
-    )
+    # C*_split: the best contiguous split of this very route (exact for up to 14 UAVs; above,
+    # a beam search whose value is an upper bound on it, flagged in info).
+    split = assignment if opts.assigner == "exact" else exact_split(route, starts)
+    split_lb = float(split.info["cost"])
     info = {k: _jsonable(v) for k, v in assignment.info.items()}
     info.update(
         lower_bound_total=bounds["total"],
         coverage_lower_bound=bounds["coverage"],
         transit_lower_bound=bounds["transit"],
         route_points=len(route.points),
+        split_exact=bool(split.info.get("exact", True)),
         analysis_ms=(time.perf_counter() - t0) * 1e3 - elapsed_ms,
     )
     ids = [r.id for r in scenario.regions]
