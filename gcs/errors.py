@@ -8,7 +8,8 @@
     ├── ConflictError        the request clashes with the current state (HTTP 409)
     ├── LinkError            a link cannot be opened, or is down
     │   └── VehicleTimeout   a vehicle did not answer in time (HTTP 504)
-    └── ProtocolError        the vehicle refused: a NAK with its MAV_MISSION_RESULT / MAV_RESULT name
+    └── ProtocolError        the vehicle refused: a NAK, with its MAV_MISSION_RESULT or
+                             MAV_RESULT name
 
 The CLI prints ``str(error)`` on one line and exits with 2 for PlanningError, 1 otherwise; the API
 maps the classes to the HTTP codes above with the same text.
@@ -56,7 +57,7 @@ class VehicleTimeout(LinkError):
 
 
 class ProtocolError(GCSError):
-    """The peer answered with an error code; ``result`` is its enum name (e.g. MAV_MISSION_DENIED)."""
+    """The peer answered with an error code; ``result`` is its enum name (MAV_MISSION_DENIED)."""
 
     http_status = 502
 
