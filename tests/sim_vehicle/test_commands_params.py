@@ -1,0 +1,216 @@
+"""Commands, parameters, telemetry rates and hostile input, against pymavlink over real UDP."""
+
+from __future__ import annotations
+
+import os
+import random
+import time
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from sim_vehicle.mavlink.commands import CommandServer
+from sim_vehicle.mavlink.messages import CAPABILITIES
+from tests.sim_vehicle.helpers import Gcs, SimProcess, free_port
+
+M = mav
+
+
+@pytest.fixture(scope="module", params=["ardupilot", "px4"])
+def shared(request):
+    gcs = Gcs(free_port())
+    sim = SimProcess(
+        "--autopilot", request.param, "--connect", f"udpout:127.0.0.1:{gcs.port}", "--count", "2"
+    )
+    assert gcs.recv("HEARTBEAT", 10) is not None
+    yield request.param, gcs, sim
+    sim.stop()
+    gcs.close()
+
+
+@pytest.fixture
+def v(shared):
+    shared[1].collect(0.05)
+    return shared
+
+
+def acks_for(msgs, cmd):
+    return [m for m in msgs if m.get_type() == "COMMAND_ACK" and m.command == cmd]
+
+
+def test_exactly_one_ack_per_command_and_unknown_is_unsupported(v):
+    _, gcs, _ = v
+    gcs.send(M.MAVLink_command_long_message(1, 1, 31337, 0, *[0.0] * 7))
+    gcs.send(
+        M.MAVLink_command_int_message(
+            1, 1, 6, M.MAV_CMD_DO_CHANGE_SPEED, 0, 0, 1, 6.0, -1, 0, 0, 0, 0
+        )
+    )
+    msgs = gcs.collect(1.0)
+    unknown = acks_for(msgs, 31337)
+    assert [a.result for a in unknown] == [M.MAV_RESULT_UNSUPPORTED]
+    assert [a.result for a in acks_for(msgs, M.MAV_CMD_DO_CHANGE_SPEED)] == [M.MAV_RESULT_ACCEPTED]
+    assert unknown[0].target_system == 255 and unknown[0].target_component == 190
+
+
+def test_duplicate_with_higher_confirmation_is_answered_not_rerun(v):
+    _, gcs, _ = v
+    cmd = M.MAV_CMD_COMPONENT_ARM_DISARM
+    gcs.send(M.MAVLink_command_long_message(2, 1, cmd, 0, 0, 0, 0, 0, 0, 0, 0))  # disarm: no-op
+    gcs.send(M.MAVLink_command_long_message(2, 1, cmd, 1, 0, 0, 0, 0, 0, 0, 0))  # GCS retry
+    gcs.send(M.MAVLink_command_long_message(2, 1, cmd, 2, 0, 0, 0, 0, 0, 0, 0))
+    msgs = [m for m in gcs.collect(1.0) if m.get_srcSystem() == 2]
+    assert len(acks_for(msgs, cmd)) == 3  # every transmission is answered
+
+
+def test_duplicate_logic_runs_the_handler_once():
+    runs = []
+    srv = CommandServer({400: lambda c: (runs.append(c) or M.MAV_RESULT_ACCEPTED, [])})
+    mk = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+
+    def msg(conf, p1=1.0):
+        m = M.MAVLink_command_long_message(1, 1, 400, conf, p1, 0, 0, 0, 0, 0, 0)
+        return mk.decode(bytearray(m.pack(mk)))
+
+    for conf in (0, 1, 2):
+        assert srv.handle(msg(conf), wall=10.0)[0].result == M.MAV_RESULT_ACCEPTED
+    assert len(runs) == 1
+    srv.handle(msg(1, p1=0.0), wall=10.5)  # different parameters: a new command
+    srv.handle(msg(0), wall=11.0)  # confirmation 0: a new command
+    srv.handle(msg(1), wall=30.0)  # retry long after: run again
+    assert len(runs) == 4
+
+
+def test_autopilot_version_and_home(v):
+    persona, gcs, _ = v
+    ack = gcs.command(1, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    ver = gcs.recv("AUTOPILOT_VERSION", 3)
+    assert ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    for bit in ("COMMAND_INT", "MAVLINK2", "MISSION_FENCE", "MISSION_RALLY", "PARAM_FLOAT"):
+        assert ver.capabilities & getattr(M, f"MAV_PROTOCOL_CAPABILITY_{bit}")
+    assert ver.capabilities == CAPABILITIES
+    assert ver.flight_sw_version != 0 and ver.uid != 0
+    ack = gcs.command(1, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
+    assert ack.result == M.MAV_RESULT_ACCEPTED and gcs.recv("AUTOPILOT_VERSION", 3)
+    assert gcs.command(1, M.MAV_CMD_GET_HOME_POSITION).result == M.MAV_RESULT_ACCEPTED
+    home = gcs.recv("HOME_POSITION", 3)
+    assert home.latitude == 404168000 and home.altitude == 650000
+    hb = gcs.recv("HEARTBEAT", 3, sysid=1)
+    assert hb.type == M.MAV_TYPE_QUADROTOR
+    assert hb.autopilot == (
+        M.MAV_AUTOPILOT_ARDUPILOTMEGA if persona == "ardupilot" else M.MAV_AUTOPILOT_PX4
+    )
+    assert gcs.command(1, M.MAV_CMD_REQUEST_MESSAGE, 9999).result == M.MAV_RESULT_UNSUPPORTED
+
+
+def test_set_message_interval_and_request_data_stream(v):
+    _, gcs, _ = v
+    att = M.MAVLINK_MSG_ID_ATTITUDE
+    assert (
+        gcs.command(1, M.MAV_CMD_SET_MESSAGE_INTERVAL, att, 25_000).result == M.MAV_RESULT_ACCEPTED
+    )
+    n = sum(1 for m in gcs.collect(1.0) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1)
+    assert 30 <= n <= 50  # 40 Hz asked
+    assert gcs.command(1, M.MAV_CMD_SET_MESSAGE_INTERVAL, att, -1).result == M.MAV_RESULT_ACCEPTED
+    gcs.collect(0.2)
+    assert not [
+        m for m in gcs.collect(0.6) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1
+    ]
+    gcs.send(M.MAVLink_request_data_stream_message(1, 1, M.MAV_DATA_STREAM_EXTRA1, 4, 1))
+    n = sum(1 for m in gcs.collect(1.0) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1)
+    assert 2 <= n <= 6
+    ack = gcs.command(1, M.MAV_CMD_GET_MESSAGE_INTERVAL, att)
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    assert gcs.recv("MESSAGE_INTERVAL", 3).interval_us == 250_000
+    assert gcs.command(1, M.MAV_CMD_SET_MESSAGE_INTERVAL, att, 0).result == M.MAV_RESULT_ACCEPTED
+
+
+def test_param_list_read_set(v):
+    persona, gcs, _ = v
+    gcs.send(M.MAVLink_param_request_list_message(1, 1))
+    values = {}
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        m = gcs.recv("PARAM_VALUE", 1, sysid=1)
+        if m is None:
+            break
+        values[m.param_index] = m
+        if len(values) == m.param_count:
+            break
+    count = next(iter(values.values())).param_count
+    assert sorted(values) == list(range(count))
+    names = {m.param_id for m in values.values()}
+    speed = "WPNAV_SPEED" if persona == "ardupilot" else "MPC_XY_CRUISE"
+    new = 300.0 if persona == "ardupilot" else 3.0
+    assert speed in names
+    gcs.send(M.MAVLink_param_set_message(1, 1, speed.encode(), new, M.MAV_PARAM_TYPE_REAL32))
+    echo = gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == speed)
+    assert echo.param_value == pytest.approx(new)
+    gcs.send(M.MAVLink_param_request_read_message(1, 1, speed.encode(), -1))
+    assert gcs.recv(
+        "PARAM_VALUE", 3, cond=lambda m: m.param_id == speed
+    ).param_value == pytest.approx(new)
+    # out of range: refused, the old value comes back
+    gcs.send(M.MAVLink_param_set_message(1, 1, speed.encode(), -5.0, M.MAV_PARAM_TYPE_REAL32))
+    assert gcs.recv(
+        "PARAM_VALUE", 3, cond=lambda m: m.param_id == speed
+    ).param_value == pytest.approx(new)
+    # the other vehicle on the same socket did not change
+    gcs.send(M.MAVLink_param_request_read_message(2, 1, speed.encode(), -1))
+    other = gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == speed, sysid=2)
+    assert other.param_value != pytest.approx(new)
+    gcs.send(M.MAVLink_param_request_read_message(1, 1, b"NO_SUCH_PARAM", -1))
+    assert gcs.recv("PARAM_VALUE", 0.5, cond=lambda m: m.param_id == "NO_SUCH_PARAM") is None
+
+
+def test_garbage_corrupt_frames_and_other_targets_are_ignored(v):
+    _, gcs, sim = v
+    rng = random.Random(7)
+    for _ in range(200):
+        gcs.send_raw(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))))
+    good = M.MAVLink_command_long_message(
+        1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0
+    )
+    raw = bytearray(good.pack(gcs.mav))
+    for i in range(10, len(raw)):  # every single-byte corruption of a force-arm command
+        bad = bytearray(raw)
+        bad[i] ^= 0x5A
+        gcs.send_raw(bytes(bad))
+    gcs.send_raw(b"\xfd" * 50 + os.urandom(100) + b"\xfe\x09" + os.urandom(30))
+    # a force-arm for system 99, and one for our vehicle's camera component: not ours
+    gcs.send(
+        M.MAVLink_command_long_message(
+            99, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0
+        )
+    )
+    gcs.send(
+        M.MAVLink_command_long_message(
+            1, 100, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0
+        )
+    )
+    msgs = gcs.collect(1.0)
+    assert not acks_for(msgs, M.MAV_CMD_COMPONENT_ARM_DISARM)
+    hb = gcs.recv("HEARTBEAT", 3, sysid=1)
+    assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert sim.proc.poll() is None
+    # still answering
+    assert gcs.command(1, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION).result == 0
+    # a MAVLink 1 heartbeat is accepted input too
+    m1 = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+    m1.WIRE_PROTOCOL_VERSION = "1.0"
+    gcs.send_raw(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(m1, force_mavlink1=True))
+    assert gcs.recv("HEARTBEAT", 3, sysid=2) is not None
+
+
+def test_two_vehicles_share_one_socket(v):
+    _, gcs, _ = v
+    beats = {m.get_srcSystem() for m in gcs.collect(1.5) if m.get_type() == "HEARTBEAT"}
+    assert beats == {1, 2}
+    pos = {}
+    for _ in range(20):
+        m = gcs.recv("GLOBAL_POSITION_INT", 2)
+        pos[m.get_srcSystem()] = m
+        if len(pos) == 2:
+            break
+    assert pos[2].lon > pos[1].lon  # homes 5 m apart towards the east
