@@ -123,3 +123,25 @@ def principal_segment(poly: Polygon) -> np.ndarray | None:
         return None
     best = max(pieces, key=lambda g: g.length)
     return np.asarray(best.coords) if best.length > EPS else None
+
+
+def spine(poly: Polygon, lane_width: float) -> np.ndarray | None:
+    """The centre line of ``poly``'s minimum rotated rectangle along its long side, shortened by
+    half a lane at each end (a square image reaches that far past the end). For a piece thinner
+    than a lane (a wedge, a strip) one pass along it covers it."""
+    rect = poly.minimum_rotated_rectangle
+    if not isinstance(rect, Polygon) or rect.area <= 0:
+        return None
+    r = np.asarray(rect.exterior.coords)[:4]
+    e1, e2 = r[1] - r[0], r[2] - r[1]
+    if np.linalg.norm(e1) < np.linalg.norm(e2):
+        r = np.roll(r, -1, axis=0)
+        e1 = r[1] - r[0]
+    a = (r[0] + r[3]) / 2  # midpoints of the two short sides
+    b = (r[1] + r[2]) / 2
+    length = float(np.linalg.norm(b - a))
+    if length < EPS:
+        return np.asarray([a])
+    u = (b - a) / length
+    trim = min(lane_width / 2, length / 2)
+    return np.asarray([a + trim * u, b - trim * u])

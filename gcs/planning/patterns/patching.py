@@ -8,7 +8,7 @@ import numpy as np
 from shapely.geometry import LineString, Polygon
 
 from gcs.planning.coverage import footprint
-from gcs.planning.geometry import principal_segment
+from gcs.planning.geometry import principal_segment, spine
 
 
 def _pieces(geom, min_area: float) -> list[Polygon]:
@@ -19,15 +19,30 @@ def _pieces(geom, min_area: float) -> list[Polygon]:
     ]
 
 
-def _gap_route(piece: Polygon, here: np.ndarray) -> np.ndarray:
-    """How to fly one gap (thinner than a lane): its long axis, or its centre point."""
-    seg = principal_segment(piece)
-    if seg is None or np.linalg.norm(seg[-1] - seg[0]) < 1e-6:
-        c = piece.representative_point()
-        return np.asarray([[c.x, c.y]])
-    if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
-        seg = seg[::-1]
-    return seg
+def _inside(seg: np.ndarray | None, region: Polygon) -> np.ndarray | None:
+    """The longest piece of segment ``seg`` inside ``region`` (waypoints stay in the region)."""
+    if seg is None or len(seg) < 2:
+        return seg
+    inter = LineString(seg).intersection(region)
+    lines = [g for g in getattr(inter, "geoms", [inter]) if g.geom_type == "LineString"]
+    if not lines:
+        return None
+    return np.asarray(max(lines, key=lambda g: g.length).coords)
+
+
+def _gap_route(piece: Polygon, here: np.ndarray, l: float, region: Polygon) -> np.ndarray:
+    """How to fly one gap: along its spine when one pass covers it, else around it."""
+    for seg in (spine(piece, l), principal_segment(piece)):
+        seg = _inside(seg, region)
+        if seg is None:
+            continue
+        if piece.difference(footprint([seg], l)).area <= 0.05 * piece.area:
+            if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
+                seg = seg[::-1]
+            return seg
+    ring = np.asarray(piece.exterior.coords)
+    k = int(np.argmin(np.linalg.norm(ring - here, axis=1)))
+    return np.vstack([ring[k:-1], ring[: k + 1]])
 
 
 def patch_gaps(
@@ -45,7 +60,7 @@ def patch_gaps(
     missed = region.difference(footprint([path], l))
     allowed = (1.0 - target) * region.area
     gaps = sorted(
-        (g for g in _pieces(missed, 1e-3 * l * l) if not g.buffer(-0.05 * l).is_empty),
+        _pieces(missed, 1e-3 * l * l),
         key=lambda g: -g.area,
     )
     left = missed.area
@@ -57,7 +72,7 @@ def patch_gaps(
         probe = g.representative_point()
         s = line.project(probe)
         at = np.asarray(line.interpolate(s).coords[0])
-        route = _gap_route(g, at)
+        route = _gap_route(g, at, l, region)
         inserts.append((s, np.vstack([at, route, at])))
         left -= g.area
     if not inserts:

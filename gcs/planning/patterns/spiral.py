@@ -32,6 +32,7 @@ from gcs.planning.geometry import (
     line_intersection,
     principal_segment,
     ring_array,
+    spine,
 )
 from gcs.planning.patterns.patching import patch_gaps
 
@@ -194,12 +195,14 @@ def _axis_from(core, here, l: float) -> list[np.ndarray]:
     while pieces:
         piece = min(pieces, key=lambda g: g.exterior.distance(Point(here)))
         pieces.remove(piece)
-        seg = principal_segment(piece)
-        if seg is not None and piece.difference(footprint([seg], l)).area <= 2e-3 * piece.area:
-            if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
-                seg = seg[::-1]
-            route = list(seg)
-        else:
+        route = None
+        for seg in (spine(piece, l), principal_segment(piece)):
+            if seg is not None and piece.difference(footprint([seg], l)).area <= 2e-3 * piece.area:
+                if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
+                    seg = seg[::-1]
+                route = list(seg)
+                break
+        if route is None:
             route = list(_loop_from(ring_array(piece), here)[0])
         out.extend(route)
         here = route[-1]
