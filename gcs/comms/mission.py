@@ -24,6 +24,12 @@ ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
 _IGNORED_ACKS = {mavlink.MAV_MISSION_INVALID_SEQUENCE}
 
 
+def limit_of(timing: Timing) -> float:
+    """Silence after which an engaged transfer is given up: 5 handshake timeouts after the
+    last sign of the peer (see MissionUpload.timeout for why not 5 item timeouts)."""
+    return timing.handshake * (timing.retries + 1)
+
+
 def mission_type_name(mission_type: int) -> str:
     return {0: "mission", 1: "fence", 2: "rally"}.get(mission_type, str(mission_type))
 
@@ -124,11 +130,13 @@ class MissionUpload(_Transfer):
         self.restarts_left = restarts
         self.restarts = 0
         self._heard = 0.0
+        self._end_tries = 0
 
     def _restart(self, now: float) -> list[Any]:
         self.restarts_left -= 1
         self.restarts += 1
-        self.sent.clear()
+        # ``sent`` is kept: the vehicle may still finish the earlier attempt, and its ACCEPTED
+        # is then genuine (every item did reach it in one transfer or the other)
         self.state = "count"
         return self.start(now)
 
@@ -166,32 +174,45 @@ class MissionUpload(_Transfer):
         self.state = "items"
         self._heard = now
         self.sent.add(msg.seq)
+        self._end_tries = 0
         out = (
             item.to_msg(self.target_system, self.target_component)
             if kind == "MISSION_REQUEST_INT"
             else item.to_legacy_msg(self.target_system, self.target_component)
         )
-        return self._send(out, now, self.timing.item)
+        wait = self.timing.handshake if len(self.sent) == len(self.items) else limit_of(self.timing)
+        return self._send(out, now, wait)
 
     def timeout(self, now: float) -> list[Any]:
         if self.state == "count":
             return self._retry(now, self.timing.handshake, "waiting for the first MISSION_REQUEST")
-        # Items phase: the vehicle drives it by re-requesting; resending our last item every
-        # item timeout is a courtesy that saves a round trip when our item was lost. Giving up
-        # is decided on silence, 5 handshake timeouts without any request, because on a 30 %
-        # lossy link six lost 0.25 s windows in a row happen many times in a 1000-item upload.
-        if now - self._heard >= self.timing.handshake * (self.timing.retries + 1):
-            if self.restarts_left > 0:
-                return self._restart(now)
-            return self._fail(
-                VehicleTimeout(
-                    f"vehicle {self.target_system}: {self.what} stalled after "
-                    f"{len(self.sent)} of {len(self.items)} items were requested: no request "
-                    f"for {now - self._heard:.1f} s; the vehicle did not confirm the mission"
-                )
+        # Items phase: the vehicle drives it by re-requesting (MAVLink's receiver-driven
+        # design). We do not resend items unasked: a repeated item refreshes the vehicle's own
+        # re-request timer (MAVSDK's does) and so slows recovery down. Giving up is decided on
+        # silence, 5 handshake timeouts without any request, because on a 30 % lossy link six
+        # lost 0.25 s windows in a row happen many times in a 1000-item upload.
+        silent = now - self._heard
+        limit = limit_of(self.timing)
+        if len(self.sent) == len(self.items) and self.items:
+            # Everything was asked for, so the ACK was probably lost. Vehicles that answer a
+            # repeated last item with their ACK again (PX4, our twin) finish here.
+            self._end_tries += 1
+            if self._end_tries <= self.timing.retries:
+                self.total_retries += 1
+                last = self.items[-1].to_msg(self.target_system, self.target_component)
+                return self._send(last, now, self.timing.handshake, progress=False)
+        if silent < limit:
+            self.deadline = max(self._heard + limit, now + 1e-3)  # never a timer in the past
+            return []
+        if self.restarts_left > 0:
+            return self._restart(now)
+        return self._fail(
+            VehicleTimeout(
+                f"vehicle {self.target_system}: {self.what} stalled after "
+                f"{len(self.sent)} of {len(self.items)} items were requested: no request "
+                f"for {silent:.1f} s; the vehicle did not confirm the mission"
             )
-        self.total_retries += 1
-        return self._send(self._last, now, self.timing.item, progress=False)
+        )
 
 
 class MissionDownload(_Transfer):

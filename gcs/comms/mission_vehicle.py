@@ -2,8 +2,10 @@
 emulated vehicle (or a test peer) runs. Uploads are atomic: the stored mission changes only
 when the last item arrived; a transfer that stalls is abandoned and the old mission kept.
 
-Knobs for tests: ``legacy`` asks with the deprecated MISSION_REQUEST, ``reject`` NAKs every
-upload with that MAV_MISSION_RESULT, ``capacity`` NAKs larger uploads with NO_SPACE.
+Like PX4, it re-requests a missing item every 0.25 s and abandons the transfer after
+``give_up`` seconds (5 s) without receiving anything of it. Knobs for tests: ``legacy`` asks
+with the deprecated MISSION_REQUEST, ``reject`` NAKs every upload with that
+MAV_MISSION_RESULT, ``capacity`` NAKs larger uploads with NO_SPACE.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from typing import Any
 
 from gcs.comms.dialect import mavlink
 from gcs.comms.items import MissionItem
-from gcs.comms.mission import ITEM_TIMEOUT_S, RETRIES
+from gcs.comms.mission import ITEM_TIMEOUT_S
 
 
 def opaque_id_of(items: list[MissionItem]) -> int:
@@ -35,13 +37,13 @@ class MissionServer:
         reject: int | None = None,
         capacity: int | None = None,
         item_timeout: float = ITEM_TIMEOUT_S,
-        retries: int = RETRIES,
+        give_up: float = 5.0,
     ):
         self.legacy = legacy
         self.reject = reject
         self.capacity = capacity
         self.item_timeout = item_timeout
-        self.retries = retries
+        self.give_up = give_up
         self.missions: dict[int, list[MissionItem]] = {0: [], 1: [], 2: []}
         self.opaque: dict[int, int] = {0: 0, 1: 0, 2: 0}
         self.current = 0
@@ -77,7 +79,7 @@ class MissionServer:
             if msg.count == 0:
                 self._store(mtype, [])
                 return [self._ack(mavlink.MAV_MISSION_ACCEPTED, mtype, self.opaque[mtype])]
-            self._rx = {"type": mtype, "count": msg.count, "items": [], "tries": 0}
+            self._rx = {"type": mtype, "count": msg.count, "items": [], "heard": now}
             return self._request(now)
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             rx = self._rx
@@ -86,7 +88,7 @@ class MissionServer:
                 if self.missions[mtype] and msg.seq == len(self.missions[mtype]) - 1:
                     return [self._ack(mavlink.MAV_MISSION_ACCEPTED, mtype, self.opaque[mtype])]
                 return []
-            rx["tries"] = 0  # the ground station is still there: keep the transfer going
+            rx["heard"] = now  # the ground station is still there: keep the transfer going
             if msg.seq != len(rx["items"]):
                 # A repeat of the previous item means our request was lost: ask again now.
                 # Anything else (early, stale) leaves the pending request standing.
@@ -94,7 +96,6 @@ class MissionServer:
                     return self._request(now)
                 return []
             rx["items"].append(MissionItem.from_msg(msg))
-            rx["tries"] = 0
             if len(rx["items"]) < rx["count"]:
                 return self._request(now)
             self._store(mtype, rx["items"])
@@ -143,8 +144,7 @@ class MissionServer:
         if rx is None:
             self.deadline = None
             return []
-        rx["tries"] += 1
-        if rx["tries"] > self.retries:
+        if now - rx["heard"] >= self.give_up:
             self._rx, self.deadline = None, None  # abandoned; the old mission stays
             return [self._ack(mavlink.MAV_MISSION_OPERATION_CANCELLED, rx["type"])]
         return self._request(now)

@@ -125,6 +125,10 @@ class Network:
     def alive_on(self, link: Link, system: int) -> bool:
         return self.liveness.alive((link, system))
 
+    def is_alive(self, system: int) -> bool:
+        vehicle = self.vehicles.get(system)
+        return vehicle is not None and any(self.alive_on(link, system) for link in vehicle.links)
+
     def heartbeat_age(self, system: int) -> float | None:
         now = time.monotonic()
         ages = [

@@ -145,8 +145,16 @@ class Vehicle:
         return report
 
     async def _download(self, mission_type: int) -> Any:
-        m = MissionDownload(*self._ids(), mission_type, self.network.system, timing=self.timing)
-        return await self.run(m)
+        # A vehicle that still heartbeats is not silent: a handshake lost to a bad link is
+        # tried again (twice) instead of failing the whole verify.
+        for attempt in range(3):
+            m = MissionDownload(*self._ids(), mission_type, self.network.system, timing=self.timing)
+            try:
+                return await self.run(m)
+            except VehicleTimeout:
+                if attempt == 2 or not self.network.is_alive(self.system):
+                    raise
+        raise AssertionError("unreachable")
 
     async def download_mission(self, mission_type: int = MISSION) -> list[MissionItem]:
         async with self._mission_lock:
