@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
@@ -51,17 +52,19 @@ class SimProcess:
             env={**os.environ, **(env or {})},
         )
         self.ready: list[str] = []
+        self._reader = threading.Thread(target=self._read_stdout, daemon=True)
+        self._reader.start()
         deadline = time.monotonic() + timeout
         while len(self.ready) < count:
-            left = deadline - time.monotonic()
-            if left <= 0 or self.proc.poll() is not None:
+            if time.monotonic() > deadline or self.proc.poll() is not None:
                 err = self.stop()
                 raise RuntimeError(f"simulator did not get ready: {err}")
-            r, _, _ = select.select([self.proc.stdout], [], [], min(left, 0.5))
-            if r:
-                line = self.proc.stdout.readline()
-                if line.startswith("READY"):
-                    self.ready.append(line.strip())
+            time.sleep(0.02)
+
+    def _read_stdout(self) -> None:
+        for line in self.proc.stdout:
+            if line.startswith("READY"):
+                self.ready.append(line.strip())
 
     def stop(self, sig: int = signal.SIGTERM) -> str:
         """Stop the process; returns its stderr."""

@@ -16,7 +16,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 
-SPEEDUP = "25"
+SPEEDUP = "40"
 
 
 def fifty_items(persona: str) -> list:
@@ -37,7 +37,7 @@ def fifty_items(persona: str) -> list:
     add(178, frame=2, p1=1.0, p2=8.0)  # DO_CHANGE_SPEED 8 m/s
     k = 0
     while len(out) < 50:
-        add(16, x=(k // 2) * 6.0 + 1.0, y=1.0 if k % 4 in (0, 3) else 31.0, z=10.0)
+        add(16, x=(k // 2) * 5.0 + 1.0, y=1.0 if k % 4 in (0, 3) else 16.0, z=10.0)
         k += 1
     return out
 
