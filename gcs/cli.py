@@ -15,6 +15,7 @@ from gcs.errors import GCSError
 COMMAND_MODULES = [
     "gcs.commands.plan",
     "gcs.commands.bench",
+    "gcs.commands.comms",
 ]
 
 

@@ -116,21 +116,22 @@ def compare_items(sent: list[MissionItem], got: list[MissionItem], flavour: str)
 
     ArduPilot re-encodes missions in its own storage: altitudes in cm, lat/lon exact to 1e-7
     deg, some parameters it does not store come back as 0, and item 0 is replaced by the
-    vehicle's home. Other autopilots must return what they were given (float32 exact)."""
+    vehicle's home (position and frame). Other autopilots must return what they were given
+    (float32 exact)."""
     if len(sent) != len(got):
         return [f"item count: sent {len(sent)}, vehicle has {len(got)}"]
     ardupilot = flavour == "ardupilot"
     problems = []
     for a, b in zip(sent, got, strict=True):
         where = f"item {a.seq}"
+        if ardupilot and a.seq == 0 and a.mission_type == MISSION:
+            continue  # home: the vehicle keeps its own position, in its own (absolute) frame
         if (a.command, a.frame, a.autocontinue) != (b.command, b.frame, b.autocontinue):
             problems.append(
                 f"{where}: command/frame/autocontinue {a.command}/{a.frame}/{a.autocontinue}"
                 f" != {b.command}/{b.frame}/{b.autocontinue}"
             )
             continue
-        if ardupilot and a.seq == 0 and a.mission_type == MISSION:
-            continue  # home: the vehicle keeps its own
         pos_tol = 1 if ardupilot else 0
         if abs(a.x - b.x) > pos_tol or abs(a.y - b.y) > pos_tol:
             problems.append(f"{where}: position {a.x},{a.y} != {b.x},{b.y}")

@@ -1,0 +1,168 @@
+"""``gcs upload`` and ``gcs monitor``: the fleet over MAVLink from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from gcs.comms import Network, Vehicle
+from gcs.errors import GCSError, LinkError, PlanningError, ScenarioFileError
+from gcs.missions import MissionOptions, plan_missions
+
+
+def _parse_map(pairs: list[str]) -> dict[str, int]:
+    out = {}
+    for pair in pairs:
+        uav, sep, sysid = pair.partition("=")
+        if not sep or not sysid.isdigit() or not 1 <= int(sysid) <= 255:
+            raise PlanningError(f"--map {pair!r}: expected UAV_ID=SYSID with SYSID 1..255", "--map")
+        out[uav] = int(sysid)
+    return out
+
+
+def _load_plan(path: str) -> dict[str, Any]:
+    try:
+        return json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ScenarioFileError(f"cannot read plan {path}: {exc.strerror}") from exc
+    except json.JSONDecodeError as exc:
+        raise ScenarioFileError(f"plan {path} is not valid JSON: {exc}") from exc
+
+
+async def _network(links: list[str], **kw: Any) -> Network:
+    net = Network(**kw)
+    try:
+        for url in links:
+            await net.add_link(url)
+    except BaseException:
+        await net.close()
+        raise
+    return net
+
+
+def assign(
+    uav_ids: list[str], vehicles: list[Vehicle], mapping: dict[str, int]
+) -> dict[str, Vehicle]:
+    """UAV id -> vehicle: ``mapping`` first, the rest in plan order to unmapped vehicles in
+    discovery order."""
+    by_id = {v.system: v for v in vehicles}
+    unknown = [f"{u}={s}" for u, s in mapping.items() if s not in by_id]
+    if unknown:
+        seen = ", ".join(str(s) for s in by_id) or "none"
+        raise LinkError(f"--map {', '.join(unknown)}: no such system id on the link (seen: {seen})")
+    out = {u: by_id[s] for u, s in mapping.items() if u in uav_ids}
+    free = [v for v in vehicles if v not in out.values()]
+    for uav in uav_ids:
+        if uav not in out:
+            if not free:
+                raise LinkError(f"no vehicle left for {uav}: {len(vehicles)} found")
+            out[uav] = free.pop(0)
+    return out
+
+
+async def _upload(args: argparse.Namespace) -> int:
+    plan = _load_plan(args.plan)
+    mapping = _parse_map(args.map or [])
+    uav_ids = [str(u.get("id")) for u in plan.get("uavs", [])]
+    net = await _network(args.link, discover=False)
+    try:
+        need = max(len(uav_ids) - len(mapping), 0) + len(mapping)
+        await net.wait_vehicles(1, args.timeout)
+        deadline = time.monotonic() + min(args.timeout, 3.0)
+        while len(net.vehicles) < need and time.monotonic() < deadline:
+            await asyncio.sleep(0.1)  # give the rest of the fleet a moment to be heard
+        vehicles = list(net.vehicles.values())
+        if len(vehicles) < need and not mapping:
+            await net.wait_vehicles(need, max(0.1, deadline - time.monotonic()))
+        chosen = assign(uav_ids, vehicles, mapping)
+        flavours = {u: v.flavour for u, v in chosen.items()}
+        options = MissionOptions(altitude=args.altitude, layer_step=args.layer_step)
+        missions = plan_missions(plan, flavours, options)
+
+        async def one(mission: Any) -> dict[str, Any]:
+            vehicle = chosen[mission.uav_id]
+            row: dict[str, Any] = {"uav": mission.uav_id, "system": vehicle.system}
+            row.update(flavour=vehicle.flavour, items=len(mission.items))
+            t0 = time.monotonic()
+            try:
+                report = await vehicle.upload_mission(mission.items, verify=args.verify)
+                row.update(verified=report.verified, opaque_id=report.opaque_id, error=None)
+            except GCSError as exc:
+                row.update(verified=False if args.verify else None, error=str(exc))
+            row["time_s"] = round(time.monotonic() - t0, 3)
+            return row
+
+        rows = await asyncio.gather(*[one(m) for m in missions])
+    finally:
+        await net.close()
+    for row in rows:
+        print(json.dumps(row))
+    return 0 if all(r["error"] is None for r in rows) else 1
+
+
+async def _monitor(args: argparse.Namespace) -> int:
+    from gcs.monitor import Monitor
+
+    net = await _network(args.link)
+    monitor = Monitor(net)
+    try:
+        await net.wait_vehicles(1, args.timeout)
+        end = time.monotonic() + args.duration if args.duration else None
+        while end is None or time.monotonic() < end:
+            await asyncio.sleep(args.interval)
+            rows = monitor.snapshot()
+            if args.json:
+                print(json.dumps(rows), flush=True)
+                continue
+            print(f"{'sys':>4} {'flavour':9} {'mode':10} {'arm':3} {'lat':>11} {'lon':>11} "
+                  f"{'alt':>6} {'bat%':>4} {'item':>9} {'loss%':>5} {'hb_s':>5}")  # fmt: skip
+            for r in rows:
+                lat = f"{r['lat']:.6f}" if r["lat"] is not None else "-"
+                lon = f"{r['lon']:.6f}" if r["lon"] is not None else "-"
+                alt = f"{r['alt']:.1f}" if r["alt"] is not None else "-"
+                age = r["heartbeat_age_s"]
+                print(f"{r['system']:>4} {r['flavour']:9} {r['mode'][:10]:10} "
+                      f"{'yes' if r['armed'] else 'no':3} {lat:>11} {lon:>11} {alt:>6} "
+                      f"{r['battery_pct'] if r['battery_pct'] is not None else '-':>4} "
+                      f"{r['current_item']:>4}/{r['total_items']:<4} {100 * r['loss']:>5.1f} "
+                      f"{age if age is None else round(age, 1)!s:>5}", flush=True)  # fmt: skip
+            print(flush=True)
+    finally:
+        await monitor.close()
+        await net.close()
+    return 0
+
+
+def _links(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--link", action="append", required=True, metavar="URL",
+                   help="udpin:HOST:PORT | udpout:HOST:PORT | tcp:HOST:PORT | tcpin:HOST:PORT | "
+                        "serial:DEVICE:BAUD; repeat for fallback links")  # fmt: skip
+    p.add_argument("--timeout", type=float, default=15.0, help="seconds to find vehicles")
+
+
+def register(subparsers: Any) -> None:
+    up = subparsers.add_parser("upload", help="upload each UAV's mission of a plan")
+    up.add_argument("plan", metavar="PLAN.json", help="plan JSON with an origin")
+    _links(up)
+    up.add_argument("--map", action="append", metavar="UAV_ID=SYSID",
+                    help="which system id flies which UAV (default: discovery order)")  # fmt: skip
+    up.add_argument("--verify", action="store_true", help="download and compare after upload")
+    up.add_argument("--altitude", type=float, default=20.0, help="first UAV's altitude, m")
+    up.add_argument("--layer-step", type=float, default=5.0, help="altitude step per UAV, m")
+    up.set_defaults(func=lambda a: asyncio.run(_upload(a)))
+
+    mon = subparsers.add_parser("monitor", help="live table of the fleet")
+    _links(mon)
+    mon.add_argument("--interval", type=float, default=1.0, help="seconds between tables")
+    mon.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0: never)")
+    mon.add_argument("--json", action="store_true", help="one JSON array per interval")
+    mon.set_defaults(func=lambda a: asyncio.run(_monitor(a)))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("use: gcs upload | gcs monitor")
