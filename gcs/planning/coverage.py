@@ -20,6 +20,8 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from gcs.planning.geometry import dedupe
+
 FOOTPRINTS = ("square", "disk")
 SQRT2 = math.sqrt(2.0)
 REVERSAL_COS = -0.866  # turns sharper than 150 degrees: the image ends square there
@@ -38,11 +40,9 @@ def footprint(paths, lane_width: float, kind: str = "square"):
     half = lane_width / 2.0
     lines, points = [], []
     for p in paths:
-        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        p = dedupe(p)
         if len(p) == 0:
             continue
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
-        p = p[keep]
         if len(p) == 1:
             points.append(p[0])
         elif kind == "square":

@@ -145,3 +145,21 @@ def spine(poly: Polygon, lane_width: float) -> np.ndarray | None:
     u = (b - a) / length
     trim = min(lane_width / 2, length / 2)
     return np.asarray([a + trim * u, b - trim * u])
+
+
+def dedupe(path) -> np.ndarray:
+    """Drop consecutive repeated points of a polyline (m, 2)."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(path) < 2:
+        return path
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
+    return path[keep]
+
+
+def polygon_pieces(geom, min_area: float = 0.0) -> list[Polygon]:
+    """The polygons of a (multi)polygon or collection with more than ``min_area`` m^2."""
+    if geom.is_empty:
+        return []
+    return [
+        g for g in getattr(geom, "geoms", [geom]) if g.geom_type == "Polygon" and g.area > min_area
+    ]

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcs.planning.geometry import dedupe
+
 
 @dataclass(frozen=True)
 class Route:
@@ -52,10 +54,8 @@ class Route:
             mask &= self.corner
         inner = np.nonzero(mask)[0]
         pts = [self.point_at(a), *self.points[inner], self.point_at(b)]
-        out = np.asarray(pts)
         # Drop zero-length steps (a or b on a vertex) so the polyline has no duplicate points.
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9])
-        return out[keep]
+        return dedupe(pts)
 
 
 def polyline_length(points) -> float:

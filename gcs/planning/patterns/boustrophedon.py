@@ -18,7 +18,7 @@ import math
 import numpy as np
 from shapely.geometry import LineString, Polygon
 
-from gcs.planning.geometry import min_width_direction, ring_array
+from gcs.planning.geometry import dedupe, min_width_direction, ring_array
 from gcs.planning.patterns.patching import patch_gaps
 
 
@@ -121,9 +121,6 @@ def boustrophedon(
                 path.append(q)
             forward = not forward
         here = path[-1]
-    out = np.asarray(path)
-    if len(out) > 1:
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9])
-        out = out[keep]
+    out = dedupe(path)
     # Convex regions come out whole; lane pieces of non-convex ones can leave gaps at notches.
     return patch_gaps(out, region, l) if patch else out

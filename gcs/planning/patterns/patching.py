@@ -8,15 +8,7 @@ import numpy as np
 from shapely.geometry import LineString, Polygon
 
 from gcs.planning.coverage import footprint
-from gcs.planning.geometry import principal_segment, spine
-
-
-def _pieces(geom, min_area: float) -> list[Polygon]:
-    if geom.is_empty:
-        return []
-    return [
-        g for g in getattr(geom, "geoms", [geom]) if g.geom_type == "Polygon" and g.area > min_area
-    ]
+from gcs.planning.geometry import dedupe, polygon_pieces, principal_segment, spine
 
 
 def _inside(seg: np.ndarray | None, region: Polygon) -> np.ndarray | None:
@@ -60,7 +52,7 @@ def patch_gaps(
     missed = region.difference(footprint([path], l))
     allowed = (1.0 - target) * region.area
     gaps = sorted(
-        _pieces(missed, 1e-3 * l * l),
+        polygon_pieces(missed, 1e-3 * l * l),
         key=lambda g: -g.area,
     )
     left = missed.area
@@ -88,6 +80,4 @@ def patch_gaps(
         out.append(path[i : i + 1])
     for _, extra in inserts[j:]:
         out.append(extra)
-    res = np.vstack(out)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(res, axis=0), axis=1) > 1e-9])
-    return res[keep]
+    return dedupe(np.vstack(out))

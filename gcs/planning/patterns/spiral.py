@@ -27,9 +27,11 @@ from gcs.planning.coverage import footprint
 from gcs.planning.geometry import (
     EPS,
     area_centroid,
+    dedupe,
     drop_collinear,
     is_convex,
     line_intersection,
+    polygon_pieces,
     principal_segment,
     ring_array,
     spine,
@@ -165,8 +167,8 @@ def spiral_convex(pts: np.ndarray, lane_width: float, c0: np.ndarray, finish: st
     if finish in ("close", "core"):
         path.append(np.asarray(prev_verts[0]))  # fly the last ring's final edge: ring closed
     if finish == "core":
-        return patch_gaps(_dedupe(np.asarray(path)), Polygon(pts), l)
-    return _dedupe(np.asarray(path))
+        return patch_gaps(dedupe(np.asarray(path)), Polygon(pts), l)
+    return dedupe(np.asarray(path))
 
 
 def _residual(
@@ -183,7 +185,7 @@ def _residual(
     if inner:
         reach = shapely.union_all(inner).buffer(l / 2, join_style="mitre", mitre_limit=10.0)
         deep = deep.difference(reach)
-    return [g for g in _pieces(deep, 0.25 * l * l) if not g.buffer(-0.1 * l).is_empty]
+    return [g for g in polygon_pieces(deep, 0.25 * l * l) if not g.buffer(-0.1 * l).is_empty]
 
 
 def _axis_from(core, here, l: float) -> list[np.ndarray]:
@@ -209,24 +211,6 @@ def _axis_from(core, here, l: float) -> list[np.ndarray]:
     return out
 
 
-def _dedupe(path: np.ndarray) -> np.ndarray:
-    if len(path) < 2:
-        return path
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
-    return path[keep]
-
-
-# --- Non-convex regions: offset rings ----------------------------------------------------------
-
-
-def _pieces(geom, min_area: float) -> list[Polygon]:
-    if geom.is_empty:
-        return []
-    return [
-        g for g in getattr(geom, "geoms", [geom]) if g.geom_type == "Polygon" and g.area > min_area
-    ]
-
-
 def _loop_from(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
     """The closed CCW ring re-started at the point nearest ``here``; returns (points, length)."""
     a, b = ring, np.roll(ring, -1, axis=0)
@@ -237,7 +221,7 @@ def _loop_from(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
     k = int(np.argmin(np.linalg.norm(proj - here, axis=1)))
     entry = proj[k]
     loop = np.vstack([entry, ring[k + 1 :], ring[: k + 1], entry])
-    loop = _dedupe(loop)
+    loop = dedupe(loop)
     return loop, float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
 
 
@@ -262,7 +246,7 @@ def spiral_offsets(region: Polygon, lane_width: float, here: np.ndarray, finish:
     d = 0.5 * l
     while True:
         shrunk = region.buffer(-d, quad_segs=4, join_style="round")
-        pieces = [p.simplify(simplify) for p in _pieces(shrunk, min_area)]
+        pieces = [p.simplify(simplify) for p in polygon_pieces(shrunk, min_area)]
         pieces = [p for p in pieces if p.geom_type == "Polygon" and not p.is_empty]
         if not pieces:
             break
@@ -331,5 +315,5 @@ def spiral_offsets(region: Polygon, lane_width: float, here: np.ndarray, finish:
             path.extend(axis)
             if axis:
                 pos = axis[-1]
-    out = _dedupe(np.asarray(path))
+    out = dedupe(np.asarray(path))
     return patch_gaps(out, region, l) if finish == "core" else out
