@@ -134,7 +134,9 @@ class Simulation:
                     lk.poll(now)
                 for ep in self.endpoints:
                     ep.flush()
-                await asyncio.sleep(max(0.0, TICK - (time.monotonic() - now)))
+                behind = self.fleet.t + chunk <= sim0 + (time.monotonic() - wall0) * speed
+                # still behind: only yield to the sockets; caught up: wait for the next tick
+                await asyncio.sleep(0.0 if behind else max(0.0, TICK - (time.monotonic() - now)))
         finally:
             self.close()
 
