@@ -13,7 +13,6 @@ either ``result`` or ``error`` (a :class:`gcs.errors.GCSError`).
 from __future__ import annotations
 
 import asyncio
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -50,37 +49,58 @@ class Machine:
         return []
 
 
-async def drive(
-    machine: Machine,
-    send: Callable[[Any], None],
-    inbox: asyncio.Queue,
-    clock: Callable[[], float] = time.monotonic,
-) -> Any:
-    """Run ``machine`` to its end over a real link: ``send`` puts a message on the wire,
-    ``inbox`` yields the decoded messages of the peer. Returns the result or raises the
-    machine's error. Never waits past the machine's own deadlines, so it cannot hang."""
-    for msg in machine.start(clock()):
-        send(msg)
-    while not machine.done:
-        if machine.deadline is None:
-            msg = await inbox.get()
-            out = machine.handle(msg, clock())
-        else:
-            wait = machine.deadline - clock()
-            out = None
-            if not inbox.empty():  # the common case under load: no timer, no task
-                out = machine.handle(inbox.get_nowait(), clock())
-            elif wait > 0:
-                try:
-                    msg = await asyncio.wait_for(inbox.get(), wait)
-                except TimeoutError:
-                    pass
-                else:
-                    out = machine.handle(msg, clock())
-            if out is None:
-                out = machine.timeout(clock())
-        for msg in out:
-            send(msg)
-    if machine.error is not None:
-        raise machine.error
-    return machine.result
+class Runner:
+    """Runs a machine over a real link, driven by callbacks: ``feed`` each decoded message of
+    the peer as it arrives (from the link's receive callback), one loop timer for the
+    deadline. No task or queue per message, which matters for 1000-item transfers where
+    every item is a round trip. ``await runner.run()`` returns the result or raises the
+    machine's error; it cannot hang, since every machine bounds its own deadlines."""
+
+    def __init__(self, machine: Machine, send: Callable[[Any], None]):
+        self.machine, self.send = machine, send
+        self.loop = asyncio.get_running_loop()
+        self.future: asyncio.Future = self.loop.create_future()
+        self._timer: asyncio.TimerHandle | None = None
+        self._timer_at: float | None = None
+
+    def feed(self, msg: Any) -> None:
+        if not self.future.done():
+            self._after(lambda: self.machine.handle(msg, self.loop.time()))
+
+    def _on_timer(self) -> None:
+        self._timer = self._timer_at = None
+        if not self.future.done():
+            self._after(lambda: self.machine.timeout(self.loop.time()))
+
+    def _after(self, step: Callable[[], list[Any]]) -> None:
+        try:
+            for out in step():
+                self.send(out)
+        except Exception as exc:  # a broken link: end the operation, do not lose the error
+            self._cancel_timer()
+            self.future.set_exception(exc)
+            return
+        m = self.machine
+        if m.done:
+            self._cancel_timer()
+            if m.error is not None:
+                self.future.set_exception(m.error)
+            else:
+                self.future.set_result(m.result)
+        elif m.deadline != self._timer_at:
+            self._cancel_timer()
+            if m.deadline is not None:
+                self._timer_at = m.deadline
+                self._timer = self.loop.call_at(m.deadline, self._on_timer)
+
+    def _cancel_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+        self._timer = self._timer_at = None
+
+    async def run(self) -> Any:
+        self._after(lambda: self.machine.start(self.loop.time()))
+        try:
+            return await self.future
+        finally:
+            self._cancel_timer()

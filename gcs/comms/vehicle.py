@@ -13,7 +13,7 @@ from gcs.comms.command import Command, CommandResult
 from gcs.comms.dialect import mavlink
 from gcs.comms.heartbeat import PX4, flavour_of
 from gcs.comms.items import MISSION, MissionItem, compare_items, numbered
-from gcs.comms.machine import Machine, drive
+from gcs.comms.machine import Machine, Runner
 from gcs.comms.mission import (
     MissionClear,
     MissionDownload,
@@ -53,7 +53,7 @@ class Vehicle:
         self.autopilot_version: Any = None
         self.capabilities = 0
         self.listeners: list[Callable[[Any], None]] = []
-        self._inboxes: list[tuple[frozenset[str], asyncio.Queue]] = []
+        self._inboxes: list[tuple[frozenset[str], Callable[[Any], None]]] = []
         self._mission_lock = asyncio.Lock()
         self.timing = Timing()
 
@@ -79,26 +79,26 @@ class Vehicle:
         elif kind == "AUTOPILOT_VERSION":
             self.autopilot_version = msg
             self.capabilities = msg.capabilities
-        for accepts, queue in self._inboxes:
+        for accepts, feed in self._inboxes:
             if kind in accepts:
-                queue.put_nowait(msg)
+                feed(msg)
         for listener in self.listeners:
             listener(msg)
 
     async def run(self, machine: Machine, accepts: frozenset[str] | None = None) -> Any:
         """Drive ``machine`` over this vehicle's link; returns its result or raises."""
-        queue: asyncio.Queue = asyncio.Queue()
-        entry = (accepts or machine.accepts, queue)
+        runner = Runner(machine, self.send)
+        entry = (accepts or machine.accepts, runner.feed)
         self._inboxes.append(entry)
         try:
-            return await drive(machine, self.send, queue)
+            return await runner.run()
         finally:
             self._inboxes.remove(entry)
 
     async def wait_for(self, kind: str, timeout: float, match: Callable[[Any], bool] = bool) -> Any:
         """The next message of type ``kind`` for which ``match`` holds, or VehicleTimeout."""
         queue: asyncio.Queue = asyncio.Queue()
-        entry = (frozenset({kind}), queue)
+        entry = (frozenset({kind}), queue.put_nowait)
         self._inboxes.append(entry)
         try:
             async with asyncio.timeout(timeout):
