@@ -469,12 +469,12 @@ class Autopilot:
             return R.MAV_RESULT_DENIED
         if checks and self.t < READY_AFTER and internal not in ("manual",):
             return R.MAV_RESULT_TEMPORARILY_REJECTED
-        was = self.internal_mode
+        was, old_mode = self.internal_mode, self.mode
         self.mode = custom_mode
         if was == "auto" and internal != "auto" and self.run.state == ACTIVE:
             self.run.state = PAUSED
             self.events.append(("current",))
-        if custom_mode != self.mode or was != internal or internal in ("rtl", "land", "takeoff"):
+        if custom_mode != old_mode:
             self.text(6, f"Mode {self.mode_name}")
         if internal == "auto":
             if self.armed:

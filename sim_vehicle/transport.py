@@ -19,6 +19,7 @@ from sim_vehicle.mavlink.dialect import Decoder
 
 SCHEMES = ("udpout", "udpin", "tcpin")
 MAX_DATAGRAM = 1200  # bytes of frames packed into one UDP datagram
+PEER_TIMEOUT = 30.0  # s of silence after which a learned UDP peer is forgotten
 
 
 class TransportError(Exception):
@@ -66,6 +67,8 @@ class Endpoint:
         self._udp: asyncio.DatagramTransport | None = None
         self._server: asyncio.AbstractServer | None = None
         self._writers: set = set()
+        self._heard: dict = {}  # UDP peer -> last time it sent (monotonic s)
+        self._fixed = None  # udpout's configured destination
         self.rx_messages = 0
 
     async def start(self) -> None:
@@ -78,6 +81,7 @@ class Endpoint:
                     lambda: _Udp(self), local_addr=("0.0.0.0", 0), family=socket.AF_INET
                 )
                 self.peers[addr] = Decoder()
+                self._fixed = addr
             elif u.scheme == "udpin":
                 self._udp, _ = await loop.create_datagram_endpoint(
                     lambda: _Udp(self), local_addr=(u.host, u.port), family=socket.AF_INET
@@ -116,7 +120,18 @@ class Endpoint:
         dec = self.peers.get(addr)
         if dec is None:
             dec = self.peers[addr] = Decoder()
+            self._prune()
+        self._heard[addr] = time.monotonic()
         self.deliver(dec.feed_datagram(data))
+
+    def _prune(self) -> None:
+        """Forget learned UDP peers silent for PEER_TIMEOUT s (a GCS that restarted on a new
+        port); udpout's configured address is never dropped."""
+        now = time.monotonic()
+        for addr, t in list(self._heard.items()):
+            if now - t > PEER_TIMEOUT and addr != self._fixed:
+                self._heard.pop(addr, None)
+                self.peers.pop(addr, None)
 
     async def _on_tcp(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         dec = Decoder()

@@ -110,8 +110,12 @@ class VehicleLink:
             self.ap.gcs_heartbeat(msg.get_srcSystem(), msg.type, wall)
         elif t in ("COMMAND_LONG", "COMMAND_INT"):
             out = self.cmds.handle(msg, wall)
+        elif t in ("MISSION_ITEM_INT", "MISSION_ITEM") and msg.current == 2:
+            out = [self._guided_goto(msg)]  # ArduPilot's "fly here" (MAVProxy `guided`)
         elif t in MISSION_MSGS:
             out = self.mission.handle(msg, wall)
+        elif t == "SET_POSITION_TARGET_GLOBAL_INT":
+            self._position_target(msg)
         elif t.startswith("PARAM_"):
             out = self.param_srv.handle(msg)
         elif t == "SET_MODE":
@@ -184,6 +188,33 @@ class VehicleLink:
         return M.MAVLink_command_ack_message(
             M.MAVLINK_MSG_ID_SET_MODE, result, 0, 0, src[0], src[1]
         )
+
+    def _guided_goto(self, msg):
+        """MISSION_ITEM(_INT) with current = 2: fly to the point and hold (answered by an ACK)."""
+        legacy = msg.get_type() == "MISSION_ITEM"
+        item = MissionItem.from_msg(msg, legacy=legacy)
+        target = self.ap.item_target(item)
+        ok = self.ap.reposition(target, None) == M.MAV_RESULT_ACCEPTED
+        result = M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        return M.MAVLink_mission_ack_message(src[0], src[1], result, 0)
+
+    def _position_target(self, msg) -> None:
+        """SET_POSITION_TARGET_GLOBAL_INT: position set-points only (velocity-only is ignored)."""
+        ignore_pos = M.POSITION_TARGET_TYPEMASK_X_IGNORE | M.POSITION_TARGET_TYPEMASK_Y_IGNORE
+        if msg.type_mask & ignore_pos:
+            return
+        x, y, _ = self.frame.to_local(msg.lat_int / 1e7, msg.lon_int / 1e7)
+        if msg.type_mask & M.POSITION_TARGET_TYPEMASK_Z_IGNORE:
+            z = self.state.pos[2]
+        elif msg.coordinate_frame in (
+            M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        ):
+            z = msg.alt
+        else:
+            z = msg.alt - self.frame.alt0
+        self.ap.reposition((x, y, z), None)
 
     def _target(self, c: Command, alt_default: float) -> Vec | None:
         """ENU point of a positional command (NaN / 0 lat-lon: here; NaN alt: current)."""

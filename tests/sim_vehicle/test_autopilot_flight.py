@@ -196,3 +196,28 @@ def test_auto_disarm_when_idle_on_the_ground():
     assert fl.ap.arm() == M.MAV_RESULT_ACCEPTED
     assert fl.run(5, until=lambda f: not f.ap.armed)
     assert fl.t >= 5.4
+
+
+def _decoded(msg):
+    mk = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+    return mk.decode(bytearray(msg.pack(mk)))
+
+
+def test_guided_fly_here_and_position_target():
+    fl = Flight("ardupilot")
+    fl.takeoff(8)
+    lat, lon, _ = HOME.to_global(15.0, -10.0)
+    goto = M.MAVLink_mission_item_int_message(
+        1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_WAYPOINT, 2, 1,
+        0, 0, 0, 0, round(lat * 1e7), round(lon * 1e7), 12.0, 0,
+    )  # fmt: skip
+    fl.link.handle(_decoded(goto), wall=fl.t)
+    assert fl.run(30, until=lambda f: math.dist(f.pos, (15, -10, 12)) < 0.3)
+    lat, lon, alt = HOME.to_global(-5.0, 5.0, 6.0)
+    target = M.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, M.MAV_FRAME_GLOBAL_INT, 0b0000_1111_1111_1000,
+        round(lat * 1e7), round(lon * 1e7), alt, 0, 0, 0, 0, 0, 0, 0, 0,
+    )  # fmt: skip
+    fl.link.handle(_decoded(target), wall=fl.t)
+    assert fl.run(30, until=lambda f: math.dist(f.pos, (-5, 5, 6)) < 0.3)
+    assert fl.ap.mode_name == "GUIDED"
