@@ -45,6 +45,6 @@ def progress_along(
     a, b = route[leg - 1], route[leg]
     here = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
     eta = remaining / speed if speed and speed > 0 else None
-    return Progress(
-        flown / total if total else 1.0, flown, remaining, eta, xtrack, [here, *route[leg:]]
-    )
+    rest = [tuple(p) for p in route[leg:]]
+    remaining_route = rest if math.dist(here, rest[0]) < 1e-9 else [here, *rest]
+    return Progress(flown / total if total else 1.0, flown, remaining, eta, xtrack, remaining_route)
