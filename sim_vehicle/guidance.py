@@ -100,7 +100,7 @@ class Leg:
         return pos, (u[0] * v, u[1] * v, u[2] * v), (u[0] * acc, u[1] * acc, u[2] * acc)
 
     def finished(self, t: float) -> bool:
-        return t - self.t0 >= self.duration
+        return t - self.t0 >= self.duration - 1e-9
 
     def bearing(self) -> float | None:
         """ENU yaw of the horizontal direction, or None for a (nearly) vertical leg."""
