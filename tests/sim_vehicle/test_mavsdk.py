@@ -103,3 +103,51 @@ def test_mavsdk_flies_a_50_item_mission(persona):
     assert currents == sorted(currents), "progress never goes backwards"
     assert seen["progress"][-1] == (50, 50)
     assert seen["in_air"] is True  # the last item is a waypoint: it holds there
+
+
+async def action_flight(port: int) -> dict:
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    out: dict = {}
+    async with Mavsdk(cfg) as m:
+        await m.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await m.first_autopilot(timeout_s=15.0)
+        action, telemetry = ActionAsync(system), TelemetryAsync(system)
+        async for health in telemetry.subscribe_health():
+            if health.is_armable:
+                break
+        await action.set_takeoff_altitude(6.0)
+        await action.arm()
+        await action.takeoff()
+        async for p in telemetry.subscribe_position():
+            if p.relative_altitude_m > 5.5:
+                break
+        lat, lon, alt = HOME.to_global(15.0, 10.0, 9.0)
+        await action.goto_location(lat, lon, alt, 0.0)
+        async for p in telemetry.subscribe_position():
+            near = abs(p.latitude_deg - lat) < 3e-6 and abs(p.longitude_deg - lon) < 4e-6
+            if near and abs(p.relative_altitude_m - 9.0) < 0.5:
+                out["reached"] = (p.latitude_deg, p.longitude_deg)
+                break
+        await action.return_to_launch()
+        async for armed in telemetry.subscribe_armed():
+            if not armed:
+                break
+        out["final"] = await telemetry.position()
+    return out
+
+
+@pytest.mark.timeout(60)
+def test_mavsdk_action_takeoff_goto_rtl_px4():
+    port = free_port()
+    sim = SimProcess(
+        "--autopilot", "px4", "--connect", f"udpout:127.0.0.1:{port}", "--speedup", "20"
+    )
+    try:
+        out = asyncio.run(asyncio.wait_for(action_flight(port), 50))
+    finally:
+        sim.stop()
+    _, lon, _ = HOME.to_global(15.0, 10.0)
+    assert out["reached"][1] == pytest.approx(lon, abs=4e-6)  # ~0.3 m
+    final = out["final"]  # disarmed after landing at home
+    assert final.latitude_deg == pytest.approx(HOME.lat0, abs=5e-6)
+    assert final.longitude_deg == pytest.approx(HOME.lon0, abs=5e-6)
