@@ -25,6 +25,7 @@ from gcs.planning.geometry import dedupe
 FOOTPRINTS = ("square", "disk")
 SQRT2 = math.sqrt(2.0)
 REVERSAL_COS = -0.866  # turns sharper than 150 degrees: the image ends square there
+CHUNK = 16  # legs per buffered piece
 
 
 def _split_at_reversals(p: np.ndarray) -> list[np.ndarray]:
@@ -35,42 +36,90 @@ def _split_at_reversals(p: np.ndarray) -> list[np.ndarray]:
     return [p[a : b + 1] for a, b in itertools.pairwise(bounds)]
 
 
+def _chunks(q: np.ndarray, size: int = CHUNK) -> list[np.ndarray]:
+    """``q`` cut into pieces of at most ``size`` legs, each cut at the middle of a leg (so the
+    flat-ended bands of two pieces meet exactly and every turn lies inside one piece)."""
+    n = len(q) - 1
+    out, start, i = [], q[0], 0
+    while i + size < n:
+        j = i + size
+        mid = (q[j - 1] + q[j]) / 2
+        out.append(np.vstack([start, q[i + 1 : j], mid]))
+        start, i = mid, j - 1
+    out.append(np.vstack([start, q[i + 1 :]]))
+    return out
+
+
+def _leg_pieces(p: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Convex quadrilaterals ((k, 4, 2) each) whose union is the square footprint of polyline
+    ``p``: a flat band per leg and the outer wedge of every turn (mitre, at most the image
+    diagonal); and apart, the square caps where the image ends (path ends, reversals)."""
+    a, b = p[:-1], p[1:]
+    u = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    h = half
+    out = [np.stack([a + h * n, b + h * n, b - h * n, a - h * n], axis=1)]
+    u1, u2 = u[:-1], u[1:]
+    cos = (u1 * u2).sum(axis=1)
+    cross = u1[:, 0] * u2[:, 1] - u1[:, 1] * u2[:, 0]
+    rev = np.nonzero(cos < REVERSAL_COS)[0]
+    ends = [(p[0], -u[0], n[0]), (p[-1], u[-1], n[-1])]
+    for i in rev:
+        ends += [(p[i + 1], u1[i], n[i]), (p[i + 1], -u2[i], n[i + 1])]
+    caps = np.asarray(
+        [[e + h * m, e + h * (m + f), e + h * (f - m), e - h * m] for e, f, m in ends]
+    )
+    turn = np.nonzero((cos >= REVERSAL_COS) & (np.abs(cross) > 1e-9))[0]
+    if len(turn):
+        v = p[turn + 1]
+        side = np.where(cross[turn] > 0, -1.0, 1.0)[:, None]  # the outer side of the turn
+        o1, o2 = side * n[turn], side * n[turn + 1]
+        bis = (o1 + o2) / np.linalg.norm(o1 + o2, axis=1)[:, None]
+        cos_half = np.clip((bis * o1).sum(axis=1), 1e-9, 1.0)
+        reach = np.minimum(h / cos_half, SQRT2 * h)[:, None]
+        out.append(np.stack([v, v + h * o1, v + reach * bis, v + h * o2], axis=1))
+    return np.concatenate(out), caps
+
+
+def _quad_area(q: np.ndarray) -> np.ndarray:
+    x, y = q[..., 0], q[..., 1]
+    return 0.5 * np.abs((x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y).sum(axis=-1))
+
+
+def _square_footprint(p: np.ndarray, half: float) -> list:
+    """Buffer ``p`` in short pieces with GEOS (fast); a piece whose buffer is larger than the sum
+    of its quadrilaterals (GEOS mis-buffers some nearly touching legs) is replaced by the union
+    of its quadrilaterals (exact)."""
+    out = []
+    for q in _split_at_reversals(p):
+        chunks = _chunks(q)
+        lines = np.asarray([shapely.linestrings(c) for c in chunks], dtype=object)
+        bufs = shapely.buffer(lines, half, cap_style="flat", join_style="mitre", mitre_limit=SQRT2)
+        for c, buf in zip(chunks, bufs, strict=True):
+            local, _ = _leg_pieces(c, half)
+            if not buf.is_valid or buf.area > _quad_area(local).sum() * (1 + 1e-6) + 1e-6:
+                buf = shapely.union_all(shapely.polygons(local))
+            out.append(buf)
+        out.extend(shapely.polygons(_leg_pieces(q, half)[1]))  # square caps at q's ends
+    return out
+
+
 def footprint(paths, lane_width: float, kind: str = "square"):
     """Union of the footprints of the polylines in ``paths`` (each (m, 2))."""
     half = lane_width / 2.0
-    lines, points = [], []
+    geoms = []
     for p in paths:
         p = dedupe(p)
         if len(p) == 0:
             continue
         if len(p) == 1:
-            points.append(p[0])
+            cap = "square" if kind == "square" else "round"
+            geoms.append(shapely.buffer(shapely.points(p[0]), half, cap_style=cap))
         elif kind == "square":
-            lines.extend(shapely.linestrings(q) for q in _split_at_reversals(p))
+            geoms.extend(_square_footprint(p, half))
         else:
-            lines.append(shapely.linestrings(p))
-    geoms = []
-    if lines:
-        arr = np.asarray(lines, dtype=object)
-        if kind == "square":
-            polys = shapely.buffer(
-                arr, half, cap_style="square", join_style="mitre", mitre_limit=SQRT2
-            )
-            # GEOS can return an invalid buffer for a line that folds onto itself: such a
-            # piece is the union of its legs' images instead (a little more at acute turns).
-            for k in np.nonzero(~shapely.is_valid(polys))[0]:
-                legs = np.asarray(shapely.get_coordinates(arr[k]))
-                segs = shapely.linestrings(np.stack([legs[:-1], legs[1:]], axis=1))
-                polys[k] = shapely.union_all(
-                    shapely.buffer(segs, half, cap_style="square", join_style="mitre")
-                )
-            geoms.extend(polys)
-        else:
-            geoms.extend(shapely.buffer(arr, half, quad_segs=8))
-    if points:
-        pts = shapely.points(np.asarray(points))
-        cap = "square" if kind == "square" else "round"
-        geoms.extend(shapely.buffer(pts, half, cap_style=cap, quad_segs=8))
+            lines = [shapely.linestrings(c) for c in _chunks(p)]
+            geoms.extend(shapely.buffer(np.asarray(lines, dtype=object), half, quad_segs=8))
     if not geoms:
         return Polygon()
     out = shapely.union_all(geoms)

@@ -33,3 +33,20 @@ def test_paths_of_several_uavs_are_united_and_outside_paths_do_not_count():
     paths = [[(0, 2.5), (10, 2.5)], [(0, 7.5), (10, 7.5)], [(30, 0), (30, 50)]]
     cov = coverage_fractions({"a": a, "b": b}, paths, 5.0)
     assert cov == {"a": pytest.approx(1.0), "b": 0.0}
+
+
+def test_long_self_crossing_route_is_measured_like_its_pieces():
+    """Regression: GEOS buffered a whole-plant route (crossing itself many times) into a valid
+    polygon that lacked 1.5 % of one region; pieces must give the same footprint as the whole."""
+    from gcs.bench.generator import gen_scenario
+    from gcs.planning.coverage import footprint
+    from gcs.planning.planner import build_route
+    from gcs.planning.types import PlanOptions
+
+    sc = gen_scenario(6, 5, 6, options=PlanOptions(spiral_finish="core"))
+    _, paths, route = build_route(sc)
+    whole = footprint([route.points], sc.lane_width)
+    for path in paths:
+        part = footprint([path], sc.lane_width)
+        # a region path alone has square ends where the route goes on: at most l^2 more
+        assert part.difference(whole).area <= sc.lane_width**2
