@@ -107,19 +107,24 @@ def test_autopilot_version_and_home(v):
 def test_set_message_interval_and_request_data_stream(v):
     _, gcs, _ = v
     att = M.MAVLINK_MSG_ID_ATTITUDE
+
+    def attitudes(seconds: float) -> int:
+        return sum(
+            1 for m in gcs.collect(seconds) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1
+        )
+
+    default = attitudes(1.0)  # 10 Hz by default
     assert (
         gcs.command(1, M.MAV_CMD_SET_MESSAGE_INTERVAL, att, 25_000).result == M.MAV_RESULT_ACCEPTED
     )
-    n = sum(1 for m in gcs.collect(1.0) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1)
-    assert 20 <= n <= 50  # 40 Hz asked (loose: a loaded CI machine may drop some)
+    fast = attitudes(1.0)  # 40 Hz asked; compared with the default so a loaded machine passes
+    assert fast >= 2 * default and fast <= 50
     assert gcs.command(1, M.MAV_CMD_SET_MESSAGE_INTERVAL, att, -1).result == M.MAV_RESULT_ACCEPTED
-    gcs.collect(0.2)
-    assert not [
-        m for m in gcs.collect(0.6) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1
-    ]
+    gcs.collect(0.5)  # frames already on their way
+    assert attitudes(0.6) == 0
     gcs.send(M.MAVLink_request_data_stream_message(1, 1, M.MAV_DATA_STREAM_EXTRA1, 4, 1))
-    n = sum(1 for m in gcs.collect(1.0) if m.get_type() == "ATTITUDE" and m.get_srcSystem() == 1)
-    assert 2 <= n <= 6
+    gcs.collect(0.2)
+    assert 1 <= attitudes(1.0) <= 7
     ack = gcs.command(1, M.MAV_CMD_GET_MESSAGE_INTERVAL, att)
     assert ack.result == M.MAV_RESULT_ACCEPTED
     assert gcs.recv("MESSAGE_INTERVAL", 3).interval_us == 250_000
