@@ -109,6 +109,9 @@ class MissionServer:
         mt, count = msg.mission_type, int(msg.count)
         if mt not in TYPES:
             return [self._ack(src, mt, mav.MAV_MISSION_UNSUPPORTED)]
+        busy = self.upload
+        if busy is not None and busy.partner != src and busy.mission_type == mt:
+            return [self._ack(src, mt, mav.MAV_MISSION_DENIED)]  # another GCS is uploading
         if count > self.store.capacity:
             self.upload = None
             return [self._ack(src, mt, mav.MAV_MISSION_NO_SPACE)]

@@ -261,3 +261,21 @@ def test_requests_out_of_range_are_nacked(vehicle):
     gcs.send(mav.MAVLink_mission_request_int_message(1, 1, 500, 0))
     ack = gcs.recv("MISSION_ACK", 3)
     assert ack is not None and ack.type == mav.MAV_MISSION_INVALID_SEQUENCE
+
+
+def test_second_gcs_is_denied_while_an_upload_runs(vehicle):
+    persona, gcs = vehicle
+    other = Gcs(sysid=254, peer=gcs.peer)
+    try:
+        items = mission_for(persona)
+        gcs.send(mav.MAVLink_mission_count_message(1, 1, len(items), 0))
+        assert gcs.recv("MISSION_REQUEST_INT", 3).seq == 0
+        other.send(mav.MAVLink_mission_count_message(1, 1, 3, 0))
+        ack = other.recv("MISSION_ACK", 3, cond=lambda m: m.target_system == 254)
+        assert ack is not None and ack.type == mav.MAV_MISSION_DENIED
+        for it in items:  # the first upload is not disturbed
+            gcs.send(it)
+        ack = gcs.recv("MISSION_ACK", 3, cond=lambda m: m.target_system == 255)
+        assert ack is not None and ack.type == mav.MAV_MISSION_ACCEPTED
+    finally:
+        other.close()
