@@ -143,9 +143,12 @@ def plan_missions(
     flavours: str | Mapping[str, str] = "ardupilot",
     options: MissionOptions = MissionOptions(),
     camera: CameraHook | None = None,
+    skip_idle: bool = True,
 ) -> list[VehicleMission]:
     """One :class:`VehicleMission` per UAV of ``plan`` (the plan JSON of DESIGN.md with an
-    ``origin``), in plan order. ``flavours`` is one flavour for all or one per UAV id."""
+    ``origin``), in plan order. ``flavours`` is one flavour for all or one per UAV id. A UAV
+    without waypoints (the split left it idle) gets no mission unless ``skip_idle`` is False,
+    which makes it an error; the altitude layer stays tied to the UAV's place in the plan."""
     frame = LocalFrame(plan_origin(plan))
     uavs = plan.get("uavs")
     if not isinstance(uavs, list) or not uavs:
@@ -158,8 +161,12 @@ def plan_missions(
         if altitude <= 0:
             raise PlanningError(f"altitude {altitude} m must be above home", f"uavs[{k}]")
         waypoints = uav.get("waypoints") or []
+        if not waypoints and skip_idle:
+            continue  # the split gave this UAV nothing to fly
         mission = mission_for_route(
             uav_id, waypoints, frame, flavour, altitude, options, camera, uav.get("start")
         )
         out.append(mission)
+    if not out:
+        raise PlanningError("no UAV of the plan has waypoints", "uavs")
     return out

@@ -1,4 +1,4 @@
-"""``gcs upload`` and ``gcs monitor``: the fleet over MAVLink from the command line."""
+"""``gcs upload``, ``gcs fly`` and ``gcs monitor``: the fleet over MAVLink from the command line."""
 
 from __future__ import annotations
 
@@ -65,21 +65,32 @@ def assign(
     return out
 
 
+async def _find_fleet(
+    net: Network, uav_ids: list[str], mapping: dict[str, int], timeout: float
+) -> dict[str, Vehicle]:
+    """Wait for enough vehicles (all mapped ones, one per UAV) and assign them."""
+    await net.wait_vehicles(1, timeout)
+    end = time.monotonic() + timeout
+    settle = time.monotonic() + 1.5  # the rest of the fleet is usually heard within a second
+
+    def enough() -> bool:
+        present = set(net.vehicles)
+        return set(mapping.values()) <= present and len(present) >= len(uav_ids)
+
+    while not enough() and time.monotonic() < (end if not mapping else settle):
+        await asyncio.sleep(0.1)
+    if not enough() and not mapping:
+        await net.wait_vehicles(len(uav_ids), 0.1)  # raises the clear "found k of n" error
+    return assign(uav_ids, list(net.vehicles.values()), mapping)
+
+
 async def _upload(args: argparse.Namespace) -> int:
     plan = _load_plan(args.plan)
     mapping = _parse_map(args.map or [])
-    uav_ids = [str(u.get("id")) for u in plan.get("uavs", [])]
+    uav_ids = [str(u.get("id")) for u in plan.get("uavs", []) if u.get("waypoints")]
     net = await _network(args.link, discover=False)
     try:
-        need = max(len(uav_ids) - len(mapping), 0) + len(mapping)
-        await net.wait_vehicles(1, args.timeout)
-        deadline = time.monotonic() + min(args.timeout, 3.0)
-        while len(net.vehicles) < need and time.monotonic() < deadline:
-            await asyncio.sleep(0.1)  # give the rest of the fleet a moment to be heard
-        vehicles = list(net.vehicles.values())
-        if len(vehicles) < need and not mapping:
-            await net.wait_vehicles(need, max(0.1, deadline - time.monotonic()))
-        chosen = assign(uav_ids, vehicles, mapping)
+        chosen = await _find_fleet(net, uav_ids, mapping, args.timeout)
         flavours = {u: v.flavour for u, v in chosen.items()}
         options = MissionOptions(altitude=args.altitude, layer_step=args.layer_step)
         missions = plan_missions(plan, flavours, options)
@@ -138,6 +149,60 @@ async def _monitor(args: argparse.Namespace) -> int:
     return 0
 
 
+async def _fly(args: argparse.Namespace) -> int:
+    from gcs.commands.plan import plan_overrides
+    from gcs.geo import LocalFrame
+    from gcs.missions import plan_origin
+    from gcs.monitor import Monitor
+    from gcs.monitor.flight import Flight, fly
+    from gcs.planning.planner import plan as make_plan
+    from gcs.scenario_io import load_scenario
+
+    scenario = load_scenario(Path(args.scenario), overrides=plan_overrides(args))
+    plan = (await asyncio.to_thread(make_plan, scenario)).to_dict()
+    mapping = _parse_map(args.map or [])
+    uav_ids = [str(u["id"]) for u in plan["uavs"] if u.get("waypoints")]
+    frame = LocalFrame(plan_origin(plan))
+    net = await _network(args.link)
+    monitor = Monitor(net)
+    bars: dict[str, Any] = {}
+    try:
+        chosen = await _find_fleet(net, uav_ids, mapping, args.find_timeout)
+        flavours = {u: v.flavour for u, v in chosen.items()}
+        options = MissionOptions(
+            altitude=args.altitude, layer_step=args.layer_step, speed=args.speed
+        )
+        missions = plan_missions(plan, flavours, options)
+        flights = [Flight(m.uav_id, chosen[m.uav_id], m) for m in missions]
+        if not args.no_progress:
+            from tqdm import tqdm
+
+            for k, f in enumerate(flights):
+                desc = f"{f.uav} (sys {f.vehicle.system})"
+                fmt = "{desc} {bar} {n:.0f}% {postfix}"
+                bars[f.uav] = tqdm(
+                    total=100, position=k, desc=desc, file=sys.stderr, bar_format=fmt
+                )
+
+        def show(fs: list[Flight]) -> None:
+            for f in fs:
+                bar = bars.get(f.uav)
+                if bar is not None:
+                    bar.n = round(100 * f.fraction)
+                    bar.set_postfix_str(f.status, refresh=False)
+                    bar.refresh()
+
+        complete = await fly(monitor, flights, frame, args.timeout, on_progress=show)
+    finally:
+        for bar in bars.values():
+            bar.close()
+        await monitor.close()
+        await net.close()
+    summary = {"complete": complete, "vehicles": [f.summary() for f in flights]}
+    print(json.dumps(summary, indent=1))
+    return 0 if complete else 1
+
+
 def _links(p: argparse.ArgumentParser) -> None:
     p.add_argument("--link", action="append", required=True, metavar="URL",
                    help="udpin:HOST:PORT | udpout:HOST:PORT | tcp:HOST:PORT | tcpin:HOST:PORT | "
@@ -155,6 +220,22 @@ def register(subparsers: Any) -> None:
     up.add_argument("--altitude", type=float, default=20.0, help="first UAV's altitude, m")
     up.add_argument("--layer-step", type=float, default=5.0, help="altitude step per UAV, m")
     up.set_defaults(func=lambda a: asyncio.run(_upload(a)))
+
+    from gcs.commands.plan import add_plan_options
+
+    fl = subparsers.add_parser("fly", help="plan, upload, verify, fly and follow a scenario")
+    fl.add_argument("scenario", help="scenario file (.json, .geojson, .kml)")
+    fl.add_argument("--link", action="append", required=True, metavar="URL",
+                    help="link URL as for gcs upload; repeat for fallback links")  # fmt: skip
+    add_plan_options(fl)
+    fl.add_argument("--map", action="append", metavar="UAV_ID=SYSID")
+    fl.add_argument("--timeout", type=float, default=1800.0, help="seconds for the whole flight")
+    fl.add_argument("--find-timeout", type=float, default=15.0, help="seconds to find vehicles")
+    fl.add_argument("--altitude", type=float, default=20.0, help="first UAV's altitude, m")
+    fl.add_argument("--layer-step", type=float, default=5.0, help="altitude step per UAV, m")
+    fl.add_argument("--speed", type=float, default=5.0, help="ground speed, m/s")
+    fl.add_argument("--no-progress", action="store_true", help="no progress bars")
+    fl.set_defaults(func=lambda a: asyncio.run(_fly(a)))
 
     mon = subparsers.add_parser("monitor", help="live table of the fleet")
     _links(mon)

@@ -40,6 +40,9 @@ class Monitor:
         vehicle.listeners.append(listen)
         listen(vehicle.heartbeat)
 
+    def _publish_alert(self, kind: str, system: int, detail: Any) -> None:
+        self._publish(Event(kind, system, detail))
+
     def _publish(self, event: Event) -> None:
         for queue in self._subscribers:
             queue.put_nowait(event)

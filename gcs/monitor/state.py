@@ -20,13 +20,14 @@ LANDED = {0: "UNDEFINED", 1: "ON_GROUND", 2: "IN_AIR", 3: "TAKEOFF", 4: "LANDING
 
 
 def mode_name(flavour: str, custom_mode: int) -> str:
-    """Flight mode by name: ArduCopter mode numbers, PX4 main<<16 | sub<<24."""
+    """Flight mode by name: ArduCopter mode numbers; PX4 main<<16 | sub<<24, named as
+    QGroundControl does (POSCTL, AUTO.MISSION, AUTO.RTL, ...)."""
     if flavour == "ardupilot":
         return ARDUCOPTER_MODES.get(custom_mode, f"MODE_{custom_mode}")
     if flavour == "px4":
         main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
         if main == 4:
-            return PX4_AUTO.get(sub, f"AUTO_{sub}")
+            return f"AUTO.{PX4_AUTO.get(sub, sub)}"
         return PX4_MAIN.get(main, f"MODE_{main}")
     return f"MODE_{custom_mode}"
 
@@ -63,7 +64,7 @@ class VehicleState:
             mode = mode_name(self.flavour, msg.custom_mode)
             if mode != self.mode and self.mode != "UNKNOWN":
                 alerts.append(("mode_changed", {"from": self.mode, "to": mode}))
-                if mode in ("RTL", "LAND", "SMART_RTL"):
+                if mode.endswith(("RTL", "LAND")):
                     alerts.append(("failsafe_or_return", {"mode": mode}))
             self.mode, self.armed = mode, is_armed(msg)
         elif kind == "GLOBAL_POSITION_INT":

@@ -106,13 +106,22 @@ def test_camera_hook_places_items_around_waypoints():
     [
         ({"uavs": PLAN["uavs"]}, "origin"),
         ({**PLAN, "uavs": []}, "uavs"),
-        ({**PLAN, "uavs": [{"id": "u", "waypoints": []}]}, "uavs[u].waypoints"),
+        ({**PLAN, "uavs": [{"id": "u", "waypoints": []}]}, "uavs"),
     ],
 )
 def test_bad_plans_are_planning_errors(plan, field):
     with pytest.raises(PlanningError) as info:
         plan_missions(plan)
     assert info.value.field == field
+
+
+def test_idle_uav_gets_no_mission_but_keeps_layers():
+    plan = {**PLAN, "uavs": [PLAN["uavs"][0], {"id": "idle", "waypoints": []}, PLAN["uavs"][2]]}
+    ms = plan_missions(plan)
+    assert [(m.uav_id, m.altitude) for m in ms] == [("uav1", 20.0), ("uav3", 30.0)]
+    with pytest.raises(PlanningError) as info:
+        plan_missions(plan, skip_idle=False)
+    assert info.value.field == "uavs[idle].waypoints"
 
 
 def test_unknown_flavour():

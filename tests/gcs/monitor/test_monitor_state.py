@@ -23,7 +23,7 @@ def heartbeat(custom_mode, armed=False, autopilot=3):
 
 def test_mode_names_by_flavour():
     assert mode_name("ardupilot", 3) == "AUTO" and mode_name("ardupilot", 6) == "RTL"
-    assert mode_name("px4", (4 << 16) | (4 << 24)) == "MISSION"
+    assert mode_name("px4", (4 << 16) | (4 << 24)) == "AUTO.MISSION"
     assert mode_name("px4", 3 << 16) == "POSCTL"
 
 
