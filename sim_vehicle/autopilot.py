@@ -5,6 +5,8 @@ Sans-IO and clock-free: `update(state, wall)` takes a snapshot of the flight cor
 reference and motor switch for the core. Commands return a MAV_RESULT. Things the ground station
 should hear about are appended to `events`: ("text", severity, text), ("reached", seq),
 ("current",) when the mission item or state changes, ("camera", n) on each distance trigger.
+Mission flow and failsafes live in the mixins `autopilot_mission.MissionFlow` and
+`failsafes.Failsafes`.
 """
 
 from __future__ import annotations
@@ -15,16 +17,13 @@ from typing import NamedTuple
 from pymavlink.dialects.v20 import common as mav
 
 from sim_vehicle.activities import Activity, GoTo, Hold, Land, Takeoff
+from sim_vehicle.autopilot_mission import MissionFlow
 from sim_vehicle.core import Reference
+from sim_vehicle.failsafes import Failsafes
 from sim_vehicle.geo import LocalFrame
-from sim_vehicle.guidance import Vec, YawTracker, corner_speed
-from sim_vehicle.mission_run import ACTIVE, COMPLETE, NOT_STARTED, PAUSED, MissionRun
+from sim_vehicle.guidance import Vec, YawTracker
+from sim_vehicle.mission_run import ACTIVE, COMPLETE, PAUSED, MissionRun
 from sim_vehicle.missions import (
-    NAV_LAND,
-    NAV_LOITER_TIME,
-    NAV_RETURN_TO_LAUNCH,
-    NAV_TAKEOFF,
-    NAV_WAYPOINT,
     RELATIVE_FRAMES,
     MissionItem,
     MissionStore,
@@ -35,8 +34,6 @@ from sim_vehicle.personas import Persona
 R = mav  # MAV_RESULT_* and friends
 FORCE_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that skips checks
 READY_AFTER = 2.0  # sim s after boot before the position estimate is good (pre-arm check)
-VOLT_LOW_TIMER = 10.0  # s a low voltage must last before the failsafe (ArduPilot's BATT_LOW_TIMER)
-PX4_EMERGENCY_FRAC = 0.05
 
 
 class VehicleState(NamedTuple):
@@ -50,7 +47,7 @@ class VehicleState(NamedTuple):
     battery: object = None
 
 
-class Autopilot:
+class Autopilot(MissionFlow, Failsafes):
     """One vehicle's flight logic. `home` is ENU metres in the fleet's shared `frame`."""
 
     def __init__(
@@ -207,213 +204,6 @@ class Autopilot:
     def _landed(self) -> None:
         self.text(6, "Land complete")
         self.disarm(force=True, reason="landed")
-
-    # ------------------------------------------------------------------ missions
-    def _store_changed(self, mission_type: int) -> None:
-        if mission_type != mav.MAV_MISSION_TYPE_MISSION:
-            return
-        self.run.load(self.store.items(mission_type))
-        if self.internal_mode == "auto" and self.run.state == PAUSED and self.airborne:
-            self.run.state = ACTIVE
-            self._do(Hold(0.0))
-        self.events.append(("current",))
-
-    def _begin_mission(self) -> None:
-        if self.run.state == ACTIVE and self.queue:
-            return  # already flying it (e.g. DO_SET_MODE AUTO followed by MISSION_START)
-        if self.run.state in (NOT_STARTED, COMPLETE):
-            self.run.restart()
-        self.run.state = ACTIVE
-        self.events.append(("current",))
-        self._next_item()
-
-    def _next_item(self) -> None:
-        events: list = []
-        item = self.run.next_nav(events)
-        for ev in events:
-            if ev[0] == "reached":
-                self.events.append(ev)
-        self.events.append(("current",))
-        if item is None:
-            self._mission_done()
-            return
-        seq = item.seq
-        acts: list[Activity] = []
-        cmd = item.command
-        if cmd == NAV_TAKEOFF:
-            acts = [Takeoff(self.item_target(item)[2])]
-        elif cmd in (NAV_WAYPOINT, NAV_LOITER_TIME):
-            target = self.item_target(item)
-            if self.on_ground:
-                acts.append(Takeoff(target[2]))
-            v_end = 0.0
-            hold = max(item.param1, 0.0)
-            if cmd == NAV_WAYPOINT and hold == 0.0:
-                nxt = self.run.peek_nav_after(seq)
-                if nxt is not None and nxt.command == NAV_WAYPOINT:
-                    start = self.ref_pos if not acts else (target[0], target[1], target[2])
-                    n_t = self.item_target(nxt)
-                    v_in = (target[0] - start[0], target[1] - start[1], target[2] - start[2])
-                    v_out = (n_t[0] - target[0], n_t[1] - target[1], n_t[2] - target[2])
-                    v_end = corner_speed(self.cruise_speed(), v_in, v_out)
-            radius = item.param2 if cmd == NAV_WAYPOINT else 0.0
-            acts.append(GoTo(target, radius=radius, v_end=v_end))
-            if hold > 0:
-                acts.append(Hold(hold))
-        elif cmd == NAV_LAND:
-            if item.x or item.y:
-                t = self.item_target(item)
-                acts.append(GoTo((t[0], t[1], max(self.pos[2], 1.0))))
-            acts.append(Land())
-        elif cmd == NAV_RETURN_TO_LAUNCH:
-            acts = self._rtl_acts()
-
-        lands = isinstance(acts[-1], Land)
-
-        def done(seq: int = seq, lands: bool = lands) -> None:
-            self.events.append(("reached", seq))
-            self.run.advance()
-            self.events.append(("current",))
-            if lands:
-                self._landed()
-            if self.run.state == COMPLETE:
-                self._mission_done()
-
-        self._do(*acts, then=done)
-
-    def _mission_done(self) -> None:
-        if self.run.state != COMPLETE:
-            self.run.finish()
-            last = len(self.run.items) - 1
-            self.events.append(("reached", last))
-        self.events.append(("current",))
-        self.text(6, "Mission complete")
-        if self.persona.name == "px4":
-            self.mode = self.persona.custom_mode("hold", prefer="AUTO.LOITER")
-        if self.airborne:
-            self._do(Hold())
-        else:
-            self.queue = []
-
-    # ------------------------------------------------------------------ failsafes
-    def _battery(self, b) -> None:
-        cap = self.setting("batt_capacity", 0.0)
-        if cap > 0:
-            self.batt_mah_left = cap - b.consumed_mah
-            self.batt_frac = min(max(self.batt_mah_left / cap, 0.0), 1.0)
-        else:
-            self.batt_frac, self.batt_mah_left = b.remaining, math.inf
-        low, crit, emergency = self.battery_levels(b.voltage)
-        if not self.airborne:
-            return
-        if self.persona.name == "px4":
-            act = int(self.setting("batt_px4_act", 0.0))
-            if emergency and act == 3:
-                self._failsafe("batt_emergency", "land", "Battery emergency")
-            elif crit and act in (2, 3):
-                self._failsafe("batt_crit", "land" if act == 2 else "rtl", "Battery critical")
-            elif low:
-                self._failsafe("batt_low", "none", "Battery low")
-            return
-        if crit:
-            self._failsafe(
-                "batt_crit", _ap_batt_action(self.setting("batt_fs_crt_act")), "Battery critical"
-            )
-        elif low:
-            self._failsafe(
-                "batt_low", _ap_batt_action(self.setting("batt_fs_low_act")), "Battery low"
-            )
-
-    def battery_levels(self, voltage: float) -> tuple[bool, bool, bool]:
-        """(low, critical, emergency) from the configured thresholds."""
-        if self.persona.name == "px4":
-            f = self.batt_frac
-            return (
-                f < self.setting("batt_low_frac", 0.15),
-                f < self.setting("batt_crit_frac", 0.07),
-                f < PX4_EMERGENCY_FRAC,
-            )
-        lv, cv = self.setting("batt_low_volt"), self.setting("batt_crt_volt")
-        if lv > 0 and voltage < lv:
-            self._volt_low_since = self.t if self._volt_low_since is None else self._volt_low_since
-        else:
-            self._volt_low_since = None
-        volt_timed = (
-            self._volt_low_since is not None and self.t - self._volt_low_since >= VOLT_LOW_TIMER
-        )
-        lm, cm = self.setting("batt_low_mah"), self.setting("batt_crt_mah")
-        low = volt_timed or (lm > 0 and self.batt_mah_left < lm)
-        crit = (volt_timed and cv > 0 and voltage < cv) or (cm > 0 and self.batt_mah_left < cm)
-        return low or crit, crit, False
-
-    def _gcs_failsafe(self, wall: float) -> None:
-        enable = int(self.setting("fs_gcs_enable", 0.0))
-        if self.last_gcs_heartbeat is None or enable == 0:
-            return
-        lost = wall - self.last_gcs_heartbeat > self.setting("fs_gcs_timeout", 5.0)
-        if not lost:
-            if "gcs" in self.failsafes:
-                self.failsafes.discard("gcs")
-                self.text(6, "GCS Failsafe Cleared")
-            return
-        if not self.armed or "gcs" in self.failsafes:
-            return
-        if self.persona.name == "px4":
-            action = {1: "hold", 2: "rtl", 3: "land", 5: "land", 6: "land"}.get(enable, "none")
-        else:
-            action = "land" if enable in (4, 5, 7) else "rtl"
-            if enable == 2 and self.internal_mode == "auto":
-                action = "none"
-        self._failsafe("gcs", action, "GCS Failsafe")
-
-    def _failsafe(self, name: str, action: str, text: str) -> None:
-        if name in self.failsafes:
-            return
-        self.failsafes.add(name)
-        self.text(
-            mav.MAV_SEVERITY_CRITICAL,
-            f"{text}: {action.upper() if action != 'none' else 'warning'}",
-        )
-        if action == "none":
-            return
-        if self.on_ground and self.armed and not self.queue:
-            self.disarm(force=True, reason="failsafe on the ground")
-            return
-        current = self.internal_mode
-        if action == "rtl" and current not in ("rtl", "land"):
-            self._switch("rtl")
-        elif action == "land" and current != "land":
-            self._switch("land")
-        elif action == "hold":
-            self._switch("hold")
-
-    def _switch(self, internal: str) -> None:
-        prefer = {
-            "rtl": None,
-            "land": None,
-            "hold": "AUTO.LOITER" if self.persona.name == "px4" else "LOITER",
-        }
-        self.set_mode(self.persona.custom_mode(internal, prefer=prefer.get(internal)), checks=False)
-
-    def _idle_disarm(self) -> None:
-        if not self.armed or not self.on_ground:
-            self._idle_since = None
-            return
-        if self._idle_since is None:
-            self._idle_since = self.t
-        delay = self.setting("disarm_delay", 10.0)
-        if delay > 0 and self.t - self._idle_since >= delay:
-            self.disarm(force=True, reason="auto disarm on the ground")
-
-    def _camera(self, dt: float) -> None:
-        dist = self.run.cam_trigger_dist
-        if dist <= 0 or self.internal_mode != "auto":
-            return
-        self._cam_travel += math.hypot(self.vel[0], self.vel[1]) * dt
-        if self._cam_travel >= dist:
-            self._cam_travel -= dist
-            self.cam_count += 1
-            self.events.append(("camera", self.cam_count))
 
     # ------------------------------------------------------------------ commands
     def prearm_failure(self) -> str | None:
@@ -573,8 +363,3 @@ class Autopilot:
     @property
     def mission_mode(self) -> int:
         return 1 if self.internal_mode == "auto" else 2
-
-
-def _ap_batt_action(code: float | None) -> str:
-    """ArduPilot BATT_FS_*_ACT: 0 none, 1 land, 2 RTL, 3 SmartRTL->RTL, 4 SmartRTL->land, 5 off."""
-    return {1: "land", 2: "rtl", 3: "rtl", 4: "land", 5: "land"}.get(int(code or 0), "none")
