@@ -86,10 +86,23 @@ def _quad_area(q: np.ndarray) -> np.ndarray:
     return 0.5 * np.abs((x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y).sum(axis=-1))
 
 
+def _plausible(buf, c: np.ndarray, quads: np.ndarray, half: float) -> bool:
+    """GEOS mis-buffers some pieces whose legs run exactly a lane apart (their band edges
+    coincide): too large, or with holes along a leg. Check the area against the quadrilaterals'
+    sum and that points 0.9 half-widths either side of each leg (at 1/4, 1/2, 3/4) are inside."""
+    if not buf.is_valid or buf.area > _quad_area(quads).sum() * (1 + 1e-6) + 1e-6:
+        return False
+    a, b = c[:-1], c[1:]
+    u = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    pts = [a + t * (b - a) + s * 0.9 * half * n for t in (0.25, 0.5, 0.75) for s in (-1, 1)]
+    pts = np.concatenate(pts)
+    return bool(shapely.contains_xy(buf, pts[:, 0], pts[:, 1]).all())
+
+
 def _square_footprint(p: np.ndarray, half: float) -> list:
-    """Buffer ``p`` in short pieces with GEOS (fast); a piece whose buffer is larger than the sum
-    of its quadrilaterals (GEOS mis-buffers some nearly touching legs) is replaced by the union
-    of its quadrilaterals (exact)."""
+    """Buffer ``p`` in short pieces with GEOS (fast); a piece GEOS gets wrong (see _plausible)
+    is replaced by the union of its quadrilaterals (exact)."""
     out = []
     for q in _split_at_reversals(p):
         chunks = _chunks(q)
@@ -97,8 +110,8 @@ def _square_footprint(p: np.ndarray, half: float) -> list:
         bufs = shapely.buffer(lines, half, cap_style="flat", join_style="mitre", mitre_limit=SQRT2)
         for c, buf in zip(chunks, bufs, strict=True):
             local, _ = _leg_pieces(c, half)
-            if not buf.is_valid or buf.area > _quad_area(local).sum() * (1 + 1e-6) + 1e-6:
-                buf = shapely.union_all(shapely.polygons(local))
+            if not _plausible(buf, c, local, half):
+                buf = robust_union(shapely.polygons(local))
             out.append(buf)
         out.extend(shapely.polygons(_leg_pieces(q, half)[1]))  # square caps at q's ends
     return out
@@ -122,8 +135,20 @@ def footprint(paths, lane_width: float, kind: str = "square"):
             geoms.extend(shapely.buffer(np.asarray(lines, dtype=object), half, quad_segs=8))
     if not geoms:
         return Polygon()
-    out = shapely.union_all(geoms)
-    return out if out.is_valid else shapely.make_valid(out)
+    return robust_union(geoms)
+
+
+def robust_union(geoms):
+    """Union of polygons. GEOS's floating-point overlay can fail on nearly coincident edges
+    (bands exactly a lane apart): it raises a TopologyException or returns an invalid polygon;
+    then snap-rounding on a 1 µm grid, robust by construction, is used."""
+    try:
+        out = shapely.union_all(geoms)
+        if out.is_valid:
+            return out
+    except shapely.errors.GEOSException:
+        pass
+    return shapely.union_all(shapely.make_valid(np.asarray(geoms, dtype=object)), grid_size=1e-6)
 
 
 def coverage_fractions(

@@ -50,3 +50,14 @@ def test_long_self_crossing_route_is_measured_like_its_pieces():
         part = footprint([path], sc.lane_width)
         # a region path alone has square ends where the route goes on: at most l^2 more
         assert part.difference(whole).area <= sc.lane_width**2
+
+
+def test_union_of_bands_exactly_a_lane_apart_stays_exact():
+    """Regression: GEOS's union returned an invalid polygon for spiral rings exactly a lane
+    apart; repairing it dropped 1.5 % of a region. The snap-rounded union keeps it."""
+    from gcs.bench.generator import gen_scenario
+    from gcs.planning.planner import plan
+    from gcs.planning.types import PlanOptions
+
+    p = plan(gen_scenario(1, 3, 7, options=PlanOptions(spiral_finish="core")))
+    assert min(p.coverage.values()) >= 0.995
