@@ -27,6 +27,7 @@ TICK = 0.01  # wall s between polls
 MAX_LAG = 0.5  # wall s of sim lag tolerated before re-anchoring the clock
 SLICE = 0.03  # wall s of physics per tick at most, so sockets stay responsive
 LOG_EVERY = 10  # guidance ticks between trajectory log rows (10 Hz sim)
+BATTERY_EVERY = 10  # guidance ticks between battery readings (10 Hz sim, as a power monitor)
 
 
 @dataclass
@@ -69,6 +70,7 @@ class Simulation:
             TrajectoryLog(cfg.log_dir, [lk.sysid for lk in self.links]) if cfg.log_dir else None
         )
         self._ticks = 0
+        self._rates = [lambda i=i: self.fleet.angular_rates(i) for i in range(cfg.count)]
         self.stop_event = asyncio.Event()
         self.lag_dropped = 0.0
 
@@ -101,11 +103,11 @@ class Simulation:
     def guidance_tick(self, wall: float) -> None:
         f = self.fleet
         log = self.log is not None and self._ticks % LOG_EVERY == 0
+        battery = self._ticks % BATTERY_EVERY == 0
         for i, lk in enumerate(self.links):
-            s = VehicleState(
-                f.t, f.position(i), f.velocity(i), f.attitude(i), f.on_ground(i), f.battery(i)
-            )
-            ref, motors = lk.step(s, f.angular_rates(i), wall)
+            b = f.battery(i) if battery else None
+            s = VehicleState(f.t, f.position(i), f.velocity(i), f.attitude(i), f.on_ground(i), b)
+            ref, motors = lk.step(s, self._rates[i], wall)
             f.set_reference(i, ref)
             f.set_motors_enabled(i, motors)
             if log:

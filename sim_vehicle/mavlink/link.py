@@ -70,7 +70,7 @@ class VehicleLink:
         self.telemetry = TelemetrySchedule(start=wall)
         self.encoder = Encoder(sysid)
         self.state = VehicleState(0.0, home, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, None)
-        self.rates: Vec = (0.0, 0.0, 0.0)
+        self.rates = (0.0, 0.0, 0.0)  # body FLU rad/s, or a callable returning them
         self.motors = False
         self.out: list[bytes] = []
         self._shown = (self.ap.mode, self.ap.armed)
@@ -80,10 +80,17 @@ class VehicleLink:
         self.out.append(self.encoder.encode(msg))
 
     def rates_frd(self) -> Vec:
-        return rates_flu_to_frd(*self.rates)
+        rates = self.rates() if callable(self.rates) else self.rates
+        return rates_flu_to_frd(*rates)
 
-    def step(self, state: VehicleState, rates: Vec, wall: float):
-        """Guidance tick: store the core's state, run the autopilot, return (reference, motors)."""
+    def step(self, state: VehicleState, rates, wall: float):
+        """Guidance tick: store the core's state, run the autopilot, return (reference, motors).
+
+        `rates` are the body FLU rates, or a callable returning them (read only when ATTITUDE
+        is sent). A state whose battery is None keeps the previous battery reading.
+        """
+        if state.battery is None and self.state.battery is not None:
+            state = state._replace(battery=self.state.battery)
         self.state, self.rates = state, rates
         ref, self.motors = self.ap.update(state, wall)
         return ref, self.motors
