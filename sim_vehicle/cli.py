@@ -46,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log", metavar="DIR", help="write true and desired trajectories here")
     p.add_argument("--port-per-vehicle", action="store_true", help="vehicle k uses PORT + k")
     p.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
+    p.add_argument("--gps-noise", action="store_true", help="noisy GPS_RAW_INT (bias + white)")
     p.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE", help="initial parameter value"
     )
@@ -101,6 +102,7 @@ def config_from_args(argv: list[str] | None) -> SimConfig:
         port_per_vehicle=a.port_per_vehicle,
         controller=a.controller,
         params=params,
+        gps_noise=a.gps_noise,
     )
 
 

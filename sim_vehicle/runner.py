@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from sim_vehicle.autopilot import VehicleState
 from sim_vehicle.core import Fleet
+from sim_vehicle.core.gps import GpsNoise
 from sim_vehicle.geo import LocalFrame
 from sim_vehicle.mavlink.link import VehicleLink
 from sim_vehicle.personas import PERSONAS
@@ -45,6 +46,7 @@ class SimConfig:
     port_per_vehicle: bool = False
     controller: str = "asmc"
     params: dict[str, float] = field(default_factory=dict)
+    gps_noise: bool = False
 
 
 class Simulation:
@@ -61,6 +63,8 @@ class Simulation:
             # stagger telemetry so N vehicles do not send in one burst
             for k in link.telemetry.due_at:
                 link.telemetry.due_at[k] = wall + (i % 50) * 0.002
+            if cfg.gps_noise:
+                link.gps = GpsNoise(cfg.seed, i)
             self.links.append(link)
         if cfg.port_per_vehicle:
             self.endpoints = [Endpoint(self.url_of(i), [lk]) for i, lk in enumerate(self.links)]

@@ -72,6 +72,7 @@ class VehicleLink:
         self.state = VehicleState(0.0, home, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, None)
         self.rates = (0.0, 0.0, 0.0)  # body FLU rad/s, or a callable returning them
         self.motors = False
+        self.gps = None  # optional sim_vehicle.core.gps.GpsNoise for GPS_RAW_INT
         self.out: list[bytes] = []
         self._shown = (self.ap.mode, self.ap.armed)
 

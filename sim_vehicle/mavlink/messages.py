@@ -107,13 +107,19 @@ def attitude(v):
 
 
 def gps_raw_int(v):
-    lat, lon, alt = _global(v)
-    vx, vy, _ = v.state.vel
+    """The raw receiver fix: the true state, or with `v.gps` (core GpsNoise) its noisy reading;
+    GLOBAL_POSITION_INT stays the (perfect) estimate the autopilot flies on."""
+    pos, vel, eph, epv = v.state.pos, v.state.vel, 0.8, 1.2
+    if v.gps is not None:
+        pos, vel = v.gps.position(pos, v.state.t), v.gps.velocity(vel)
+        eph, epv = v.gps.eph, v.gps.epv
+    lat, lon, alt = v.frame.to_global(*pos)
+    vx, vy, _ = vel
     gs = math.hypot(vx, vy)
     cog = round(math.degrees(math.atan2(vx, vy)) % 360.0 * 100) % 36000 if gs > 0.2 else 0xFFFF
     return M.MAVLink_gps_raw_int_message(
-        int(v.state.t * 1e6), M.GPS_FIX_TYPE_3D_FIX, lat, lon, round(alt * 1000),
-        80, 120, round(gs * 100), cog, 14,
+        int(v.state.t * 1e6), M.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7), round(lon * 1e7),
+        round(alt * 1000), round(eph * 100), round(epv * 100), round(gs * 100), cog, 14,
     )  # fmt: skip
 
 

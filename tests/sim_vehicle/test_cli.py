@@ -132,3 +132,13 @@ def test_log_writes_true_and_desired_trajectories(tmp_path):
         assert {"t", "x", "y", "z", "x_d", "y_d", "z_d", "mode"} <= set(rows[0])
         assert float(rows[-1]["t"]) > float(rows[0]["t"])
     assert float(rows[0]["x"]) == pytest.approx(5.0)  # homes --spacing (5 m) apart
+
+
+def test_gps_noise_only_on_the_raw_fix(sim_gcs):
+    _, gcs = sim_gcs("--gps-noise", "--seed", "3")
+    raw = [gcs.recv("GPS_RAW_INT", 3) for _ in range(4)]
+    est = gcs.recv("GLOBAL_POSITION_INT", 3)
+    assert est.lat == 404168000 and est.lon == -37038000  # the estimate: on the ground at home
+    offsets = [abs(r.lat - est.lat) + abs(r.lon - est.lon) for r in raw]
+    assert all(0 < o < 500 for o in offsets)  # decimetres to a few metres, never exact
+    assert len({r.lat for r in raw}) > 1 and raw[0].eph > 0
