@@ -33,6 +33,7 @@ class Flight:
         self._next_hb = 0.0
         self.max_speed = 0.0
         self.max_alt = 0.0
+        self.errors: list[float] = []  # |position - reference| while airborne (m)
 
     @property
     def t(self) -> float:
@@ -58,6 +59,8 @@ class Flight:
             ref, motors = self.link.step(s, f.angular_rates(0), wall=f.t)
             f.set_reference(0, ref)
             f.set_motors_enabled(0, motors)
+            if motors and not s.on_ground:
+                self.errors.append(math.dist(s.pos, ref.pos))
             f.step(5)
             for ev in self.ap.events:
                 if ev[0] == "text":

@@ -221,3 +221,27 @@ def test_guided_fly_here_and_position_target():
     fl.link.handle(_decoded(target), wall=fl.t)
     assert fl.run(30, until=lambda f: math.dist(f.pos, (-5, 5, 6)) < 0.3)
     assert fl.ap.mode_name == "GUIDED"
+
+
+@pytest.mark.parametrize("wind", ["none", "strong"])
+def test_back_and_forth_mission_tracked_in_wind(wind):
+    """The autopilot's setpoints are flyable: the ASMC keeps the vehicle on them, even in the
+    strong-wind preset (PAPER_NOTES 3.4), while flying a lawnmower through the mission."""
+    fl = Flight("px4", {"MPC_XY_CRUISE": 4.0}, wind=wind)
+    lanes = [
+        (x, y)
+        for k in range(4)
+        for x, y in (((8 * k, 0), (8 * k, 40)) if k % 2 == 0 else ((8 * k, 40), (8 * k, 0)))
+    ]
+    load(
+        fl,
+        [item(0, M.MAV_CMD_NAV_TAKEOFF, z=15)]
+        + [item(0, M.MAV_CMD_NAV_WAYPOINT, x=x + 0.01, y=y, z=15) for x, y in lanes],
+    )
+    fl.run(2.5)
+    assert fl.ap.set_mode(fl.mode("AUTO.MISSION")) == 0 and fl.ap.arm() == 0
+    assert fl.run(300, until=lambda f: f.ap.run.state == M.MISSION_STATE_COMPLETE)
+    err = fl.errors[200:]  # after the first 2 s of climb
+    rms = math.sqrt(sum(e * e for e in err) / len(err))
+    assert rms < (0.3 if wind == "none" else 0.5), rms
+    assert max(err) < 2.0
