@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from sim_vehicle.mavlink.commands import CommandServer
 from sim_vehicle.mavlink.messages import CAPABILITIES
-from tests.sim_vehicle.helpers import Gcs, SimProcess, free_port
+from tests.sim_vehicle.helpers import HOME, Gcs, SimProcess, free_port
 
 M = mav
 
@@ -219,3 +219,32 @@ def test_two_vehicles_share_one_socket(v):
         if len(pos) == 2:
             break
     assert pos[2].lon > pos[1].lon  # homes 5 m apart towards the east
+
+
+def test_param_set_over_the_wire_changes_the_flight(sim_gcs):
+    """PARAM_SET WPNAV_SPEED, then GUIDED / arm / takeoff / DO_REPOSITION by COMMAND_INT: the
+    ground speed the vehicle reports settles at the new cruise speed."""
+    _, gcs = sim_gcs("--speedup", "10")
+    gcs.send(M.MAVLink_param_set_message(1, 1, b"WPNAV_SPEED", 300.0, M.MAV_PARAM_TYPE_REAL32))
+    assert gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == "WPNAV_SPEED").param_value == 300
+    time.sleep(0.3)  # pre-arm: position estimate ready after 2 s sim
+    base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert gcs.command(1, M.MAV_CMD_DO_SET_MODE, base, 4).result == M.MAV_RESULT_ACCEPTED  # GUIDED
+    assert gcs.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert (
+        gcs.command(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 6).result == M.MAV_RESULT_ACCEPTED
+    )
+    assert gcs.recv("GLOBAL_POSITION_INT", 10, cond=lambda m: m.relative_alt > 5500) is not None
+    lat, lon, _ = HOME.to_global(0.0, 70.0)
+    gcs.send(
+        M.MAVLink_command_int_message(
+            1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_DO_REPOSITION, 0, 0,
+            -1, 0, 0, float("nan"), round(lat * 1e7), round(lon * 1e7), 6.0,
+        )
+    )  # fmt: skip
+    assert (
+        gcs.recv("COMMAND_ACK", 3, cond=lambda m: m.command == M.MAV_CMD_DO_REPOSITION).result == 0
+    )
+    speeds = [m.groundspeed for m in gcs.collect(2.0) if m.get_type() == "VFR_HUD"]
+    assert 2.7 <= max(speeds) <= 3.3, speeds
+    assert gcs.recv("GLOBAL_POSITION_INT", 10, cond=lambda m: abs(m.lat - round(lat * 1e7)) < 20)
