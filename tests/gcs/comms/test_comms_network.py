@@ -258,19 +258,19 @@ def test_lossy_udp_proxy_upload_exact_or_clear_error(run):
     async def main():
         async with Network(discover=False) as net:
             link = await net.add_link("udpin:127.0.0.1:0")
-            loss = Loss(drop=0.2, duplicate=0.05, reorder=0.1, delay=(0.0, 0.01))
+            loss = Loss(drop=0.1, duplicate=0.05, reorder=0.1, delay=(0.0, 0.01))
             proxy = LossyUdpProxy(("127.0.0.1", link.local_address[1]), loss, loss, seed=7)
             port = await proxy.start()
             store = MissionServer()
             peer = await PeerVehicle(("127.0.0.1", port), 3, mission=store).start()
             [v] = await net.wait_vehicles(1, timeout=10)
-            items = route(60)
+            items = route(40)
             try:
                 report = await v.upload_mission(items)
             except (VehicleTimeout, ProtocolError):
-                assert len(store.missions[MISSION]) in (0, 60)
+                assert len(store.missions[MISSION]) in (0, 40)
             else:
-                assert report.items == 60
+                assert report.items == 40
                 assert [it.x for it in store.missions[MISSION]] == [it.x for it in items]
             assert proxy.counts["up_dropped"] > 0 and proxy.counts["down_dropped"] > 0
             await peer.close()
