@@ -45,7 +45,13 @@ class MissionItem:
     seq: int = 0
     mission_type: int = MISSION
 
-    def to_msg(self, target_system: int, target_component: int, seq: int | None = None) -> Any:
+    def to_msg(
+        self,
+        target_system: int,
+        target_component: int,
+        seq: int | None = None,
+        mission_type: int | None = None,
+    ) -> Any:
         return mavlink.MAVLink_mission_item_int_message(
             target_system,
             target_component,
@@ -61,7 +67,7 @@ class MissionItem:
             self.x,
             self.y,
             self.z,
-            self.mission_type,
+            self.mission_type if mission_type is None else mission_type,
         )
 
     def to_legacy_msg(self, target_system: int, target_component: int) -> Any:

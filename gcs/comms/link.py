@@ -42,6 +42,24 @@ class SourceStats:
         self.received += 1
 
 
+def _fast_decode(decoder: Any, data: bytes) -> list[Any] | None:
+    """One whole unsigned MAVLink 2 frame per datagram, the usual case on UDP: decode it
+    directly instead of byte by byte (half the receive cost). Anything else -> None, and the
+    regular stateful parser takes it."""
+    if (
+        len(data) > 12
+        and data[0] == 0xFD
+        and data[2] == 0
+        and len(data) == data[1] + 12
+        and decoder.buf_len() == 0
+    ):
+        try:
+            return [decoder.decode(bytearray(data))]
+        except Exception:
+            return None
+    return None
+
+
 class Link:
     def __init__(
         self,
@@ -89,15 +107,16 @@ class Link:
         if decoder is None:
             decoder = self._decoders[peer] = new_codec(self.system, self.component)
         try:
-            msgs = decoder.parse_buffer(data) or []
+            msgs = _fast_decode(decoder, data) or decoder.parse_buffer(data) or []
         except Exception:  # a garbled frame the robust parser still chokes on
             return
-        now = time.time()
+        now = time.time() if self.tlog is not None else 0.0
         for msg in msgs:
-            if msg.get_type() in ("BAD_DATA", "UNKNOWN"):
+            if msg._type in ("BAD_DATA", "UNKNOWN"):
                 continue
-            src = (msg.get_srcSystem(), msg.get_srcComponent())
-            self._peer_of[src[0]] = peer
+            header = msg._header
+            self._peer_of[header.srcSystem] = peer
+            src = (header.srcSystem, header.srcComponent)
             stats = self.stats.get(src)
             if stats is None:
                 stats = self.stats[src] = SourceStats()

@@ -65,16 +65,21 @@ class Runner:
 
     def feed(self, msg: Any) -> None:
         if not self.future.done():
-            self._after(lambda: self.machine.handle(msg, self.loop.time()))
+            self._after(self.machine.handle, msg)
 
     def _on_timer(self) -> None:
         self._timer = self._timer_at = None
-        if not self.future.done():
-            self._after(lambda: self.machine.timeout(self.loop.time()))
+        if self.future.done():
+            return
+        deadline = self.machine.deadline
+        if deadline is not None and deadline > self.loop.time():
+            self._arm(deadline)  # the deadline moved on since this timer was set
+            return
+        self._after(self.machine.timeout)
 
-    def _after(self, step: Callable[[], list[Any]]) -> None:
+    def _after(self, step: Callable[..., list[Any]], *args: Any) -> None:
         try:
-            for out in step():
+            for out in step(*args, self.loop.time()):
                 self.send(out)
         except Exception as exc:  # a broken link: end the operation, do not lose the error
             self._cancel_timer()
@@ -87,11 +92,17 @@ class Runner:
                 self.future.set_exception(m.error)
             else:
                 self.future.set_result(m.result)
-        elif m.deadline != self._timer_at:
+        elif m.deadline is None:
             self._cancel_timer()
-            if m.deadline is not None:
-                self._timer_at = m.deadline
-                self._timer = self.loop.call_at(m.deadline, self._on_timer)
+        elif self._timer_at is None or m.deadline < self._timer_at:
+            self._cancel_timer()
+            self._arm(m.deadline)
+        # a later deadline keeps the armed timer, which re-arms itself when it fires: one
+        # timer per stall instead of one per message
+
+    def _arm(self, deadline: float) -> None:
+        self._timer_at = deadline
+        self._timer = self.loop.call_at(deadline, self._on_timer)
 
     def _cancel_timer(self) -> None:
         if self._timer is not None:
@@ -99,7 +110,7 @@ class Runner:
         self._timer = self._timer_at = None
 
     async def run(self) -> Any:
-        self._after(lambda: self.machine.start(self.loop.time()))
+        self._after(self.machine.start)
         try:
             return await self.future
         finally:

@@ -7,11 +7,11 @@ giving up with :class:`VehicleTimeout`. A retry resends the last message; progre
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from gcs.comms.dialect import GCS_SYSTEM, enum_name, mavlink
-from gcs.comms.items import MISSION, MissionItem, numbered
+from gcs.comms.items import MISSION, MissionItem
 from gcs.comms.machine import Machine
 from gcs.errors import ProtocolError, VehicleTimeout
 
@@ -123,7 +123,7 @@ class MissionUpload(_Transfer):
         **kw: Any,
     ):
         super().__init__(target_system, *args, **kw)
-        self.items = numbered(items, self.mission_type)
+        self.items = list(items)  # seq and mission_type are set on the wire, see handle
         self.what = f"{mission_type_name(self.mission_type)} upload"
         self.sent: set[int] = set()
         self.state = "count"
@@ -131,6 +131,10 @@ class MissionUpload(_Transfer):
         self.restarts = 0
         self._heard = 0.0
         self._end_tries = 0
+        self._sent_now: set[int] = set()  # asked for in the current attempt
+
+    def _all_asked(self) -> bool:
+        return bool(self.items) and len(self._sent_now) == len(self.items)
 
     def _restart(self, now: float) -> list[Any]:
         self.restarts_left -= 1
@@ -138,6 +142,7 @@ class MissionUpload(_Transfer):
         # ``sent`` is kept: the vehicle may still finish the earlier attempt, and its ACCEPTED
         # is then genuine (every item did reach it in one transfer or the other)
         self.state = "count"
+        self._sent_now = set()
         return self.start(now)
 
     @property
@@ -174,13 +179,15 @@ class MissionUpload(_Transfer):
         self.state = "items"
         self._heard = now
         self.sent.add(msg.seq)
+        self._sent_now.add(msg.seq)
         self._end_tries = 0
-        out = (
-            item.to_msg(self.target_system, self.target_component)
-            if kind == "MISSION_REQUEST_INT"
-            else item.to_legacy_msg(self.target_system, self.target_component)
-        )
-        wait = self.timing.handshake if len(self.sent) == len(self.items) else limit_of(self.timing)
+        if kind == "MISSION_REQUEST_INT":
+            out = item.to_msg(self.target_system, self.target_component, msg.seq, self.mission_type)
+        else:
+            out = replace(item, seq=msg.seq, mission_type=self.mission_type).to_legacy_msg(
+                self.target_system, self.target_component
+            )
+        wait = self.timing.handshake if self._all_asked() else limit_of(self.timing)
         return self._send(out, now, wait)
 
     def timeout(self, now: float) -> list[Any]:
@@ -193,13 +200,22 @@ class MissionUpload(_Transfer):
         # lost 0.25 s windows in a row happen many times in a 1000-item upload.
         silent = now - self._heard
         limit = limit_of(self.timing)
-        if len(self.sent) == len(self.items) and self.items:
+        if self._all_asked():
             # Everything was asked for, so the ACK was probably lost. Vehicles that answer a
-            # repeated last item with their ACK again (PX4, our twin) finish here.
+            # repeated last item with their ACK again (PX4, our twin) finish here; others
+            # (MAVSDK) are idle: two handshake timeouts of silence mean the transfer is over
+            # on their side, and only a fresh upload can tell us that it succeeded.
             self._end_tries += 1
+            if self._end_tries > 1 and self.restarts_left > 0:
+                return self._restart(now)
             if self._end_tries <= self.timing.retries:
                 self.total_retries += 1
-                last = self.items[-1].to_msg(self.target_system, self.target_component)
+                last = self.items[-1].to_msg(
+                    self.target_system,
+                    self.target_component,
+                    len(self.items) - 1,
+                    self.mission_type,
+                )
                 return self._send(last, now, self.timing.handshake, progress=False)
         if silent < limit:
             self.deadline = max(self._heard + limit, now + 1e-3)  # never a timer in the past

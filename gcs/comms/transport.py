@@ -38,8 +38,10 @@ class Transport:
     def send(self, data: bytes, peer: Any = None) -> None:
         if self.closed:
             return
-        targets = [peer] if peer is not None else list(self._peers)
-        for target in targets:
+        if peer is not None:
+            self._send_to(data, peer)
+            return
+        for target in list(self._peers):
             self._send_to(data, target)
 
     def _send_to(self, data: bytes, peer: Any) -> None:  # pragma: no cover - abstract
@@ -68,6 +70,7 @@ class UdpTransport(Transport):
     def __init__(self, url: LinkURL, on_data: OnData):
         super().__init__(url, on_data)
         self._sock: asyncio.DatagramTransport | None = None
+        self._connected = url.kind == "udpout"
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
@@ -91,11 +94,10 @@ class UdpTransport(Transport):
         self.on_data(data, addr)
 
     def _send_to(self, data: bytes, peer: Any) -> None:
-        assert self._sock is not None
-        if self.url.kind == "udpout":
-            self._sock.sendto(data)
+        if self._connected:
+            self._sock.sendto(data)  # type: ignore[union-attr]
         else:
-            self._sock.sendto(data, peer)
+            self._sock.sendto(data, peer)  # type: ignore[union-attr]
 
     async def close(self) -> None:
         await super().close()

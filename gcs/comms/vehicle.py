@@ -125,7 +125,11 @@ class Vehicle:
             m = MissionUpload(
                 items, *self._ids(), mission_type, self.network.system, timing=self.timing
             )
-            res = await self.run(m)
+            try:
+                res = await self.run(m)
+            except ProtocolError as exc:
+                self.network.emit("nak", self.system, {"result": exc.result, "error": str(exc)})
+                raise
             report = UploadReport(
                 self.system, len(items), 0.0, res.opaque_id, res.retries, m.restarts
             )

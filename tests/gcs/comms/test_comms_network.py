@@ -122,8 +122,11 @@ def test_upload_nak_and_command_and_params(run):
             server = MissionServer(reject=mavlink.MAV_MISSION_INVALID_PARAM1)
             _, peers = await fleet(net, 1, mission=server)
             [v] = await net.wait_vehicles(1, timeout=5)
+            events = net.subscribe()
             with pytest.raises(ProtocolError, match="MAV_MISSION_INVALID_PARAM1"):
                 await v.upload_mission(route(3))
+            nak = events.get_nowait()
+            assert (nak.kind, nak.detail["result"]) == ("nak", "MAV_MISSION_INVALID_PARAM1")
             peers[0].command_results[mavlink.MAV_CMD_COMPONENT_ARM_DISARM] = (
                 mavlink.MAV_RESULT_DENIED
             )
