@@ -1,0 +1,81 @@
+"""Fleet scale: N emulated vehicles (sim-vehicle, a separate process) on one udpin link,
+each asked for GLOBAL_POSITION_INT at 5 Hz (plus the default telemetry set). Reports, per N,
+the GCS's CPU time per received message, messages per second, loss from sequence gaps, and
+the share of one core the GCS used (its process CPU time over wall time).
+
+    .venv/bin/python bench/bench_comms_fleet.py [--counts 10,50,100,250] [--seconds 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import socket
+import subprocess
+import sys
+import time
+
+from gcs.comms import Network
+from gcs.monitor import Monitor
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def measure(count: int, seconds: float, warmup: float) -> dict:
+    port = free_udp_port()
+    async with Network() as net:
+        link = await net.add_link(f"udpin:127.0.0.1:{port}")
+        monitor = Monitor(net)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "sim_vehicle", "--count", str(count), "--home",
+             "40.4168,-3.7038,0", "--connect", f"udpout:127.0.0.1:{port}"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        try:
+            await net.wait_vehicles(count, timeout=30 + count / 10)
+            await asyncio.sleep(warmup)  # discovery and rate setting settle
+
+            def totals():
+                rx = sum(s.received for s in link.stats.values())
+                lost = sum(s.lost for s in link.stats.values())
+                return rx, lost
+
+            rx0, lost0 = totals()
+            cpu0, t0 = time.process_time(), time.monotonic()
+            await asyncio.sleep(seconds)
+            cpu, wall = time.process_time() - cpu0, time.monotonic() - t0
+            rx, lost = totals()
+            rx, lost = rx - rx0, lost - lost0
+            positions = sum(1 for s in monitor.states.values() if s.lat is not None)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
+            await monitor.close()
+    per_msg = round(1e6 * cpu / rx, 1) if rx else None
+    loss = round(lost / (rx + lost), 4) if rx else None
+    return {
+        "vehicles": count, "found": len(net.vehicles), "with_position": positions,
+        "msgs_per_s": round(rx / wall, 1), "cpu_us_per_msg": per_msg,
+        "gcs_core_share": round(cpu / wall, 3), "loss": loss,
+    }  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--counts", default="10,50,100,250")
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--warmup", type=float, default=5.0)
+    args = ap.parse_args()
+    rows = []
+    for n in (int(c) for c in args.counts.split(",")):
+        rows.append(asyncio.run(measure(n, args.seconds, args.warmup)))
+        print(json.dumps(rows[-1]), flush=True)
+
+
+if __name__ == "__main__":
+    main()
