@@ -110,7 +110,14 @@ async def action_flight(port: int) -> dict:
     out: dict = {}
     async with Mavsdk(cfg) as m:
         await m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = await m.first_autopilot(timeout_s=15.0)
+        assert await m.first_autopilot(timeout_s=15.0) is not None
+        for _ in range(100):  # both vehicles of the one socket show up as systems
+            systems = {await s.get_system_id(): s for s in await m.get_systems()}
+            if len(systems) == 2:
+                break
+            await asyncio.sleep(0.1)
+        out["systems"] = sorted(systems)
+        system = systems[1]
         action, telemetry = ActionAsync(system), TelemetryAsync(system)
         async for health in telemetry.subscribe_health():
             if health.is_armable:
@@ -139,9 +146,8 @@ async def action_flight(port: int) -> dict:
 @pytest.mark.timeout(60)
 def test_mavsdk_action_takeoff_goto_rtl_px4():
     port = free_port()
-    sim = SimProcess(
-        "--autopilot", "px4", "--connect", f"udpout:127.0.0.1:{port}", "--speedup", "20"
-    )
+    url = f"udpout:127.0.0.1:{port}"
+    sim = SimProcess("--autopilot", "px4", "--connect", url, "--speedup", "20", count=2)
     try:
         out = asyncio.run(asyncio.wait_for(action_flight(port), 50))
     finally:
@@ -151,3 +157,4 @@ def test_mavsdk_action_takeoff_goto_rtl_px4():
     final = out["final"]  # disarmed after landing at home
     assert final.latitude_deg == pytest.approx(HOME.lat0, abs=5e-6)
     assert final.longitude_deg == pytest.approx(HOME.lon0, abs=5e-6)
+    assert out["systems"] == [1, 2]  # both vehicles on the one socket are separate systems
