@@ -65,7 +65,7 @@ class VehicleLink:
         self.store = MissionStore()
         self.ap = Autopilot(persona, self.params, frame, home, self.store)
         self.mission = MissionServer(self.store, self._home_item, self.ap.set_current)
-        self.param_srv = ParamServer(self.params)
+        self.param_srv = ParamServer(self.params, bytewise=persona.name == "px4")
         self.cmds = CommandServer(self._handlers())
         self.telemetry = TelemetrySchedule(start=wall)
         self.encoder = Encoder(sysid)

@@ -40,8 +40,11 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
-    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 )
+PARAM_ENCODING = {
+    "ardupilot": M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
+    "px4": M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+}
 
 
 def _ms(v) -> int:
@@ -177,8 +180,9 @@ def mission_current(v):
 
 def autopilot_version(v):
     uid = (0x53494D56 << 32) | v.sysid  # "SIMV" + system id: unique per vehicle, non-zero
+    caps = CAPABILITIES | PARAM_ENCODING[v.persona.name]
     return M.MAVLink_autopilot_version_message(
-        CAPABILITIES, v.persona.flight_sw_version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
+        caps, v.persona.flight_sw_version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
         0x1209, 0x5356, uid, [0] * 18,
     )  # fmt: skip
 

@@ -1,11 +1,14 @@
 """Parameter protocol, vehicle side (sans-IO): PARAM_REQUEST_LIST / _READ / PARAM_SET.
 
-Values travel as floats with the C-cast encoding (ArduPilot's; AUTOPILOT_VERSION advertises
-PARAM_ENCODE_C_CAST). A refused PARAM_SET is answered with the unchanged value, which is how
-real autopilots say no; an unknown name gets no answer (the GCS times out).
+Integer parameters travel as ArduPilot does (C cast: the float holds the value) or, with
+`bytewise=True`, as PX4 does (the float's four bytes are the int32); AUTOPILOT_VERSION says
+which (PARAM_ENCODE_C_CAST / PARAM_ENCODE_BYTEWISE). A refused PARAM_SET is answered with the
+unchanged value, which is how real autopilots say no; an unknown name gets no answer.
 """
 
 from __future__ import annotations
+
+import struct
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
@@ -18,17 +21,27 @@ def _name(raw) -> str:
     return str(raw).split("\x00", 1)[0]
 
 
+def _int_to_bytes_float(v: float) -> float:
+    return struct.unpack("<f", struct.pack("<i", int(v)))[0]
+
+
+def _bytes_float_to_int(v: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", v))[0]
+
+
 class ParamServer:
-    def __init__(self, table: ParamTable) -> None:
+    def __init__(self, table: ParamTable, bytewise: bool = False) -> None:
         self.table = table
+        self.bytewise = bytewise
         self.pending: list[int] = []  # indices still to stream after PARAM_REQUEST_LIST
         self.batch = 30  # PARAM_VALUEs per poll, so a list does not starve telemetry
 
     def value(self, i: int):
         d = self.table.defs[i]
-        return mav.MAVLink_param_value_message(
-            d.name.encode(), self.table.values[i], d.ptype, len(self.table), i
-        )
+        value = self.table.values[i]
+        if self.bytewise and d.ptype != mav.MAV_PARAM_TYPE_REAL32:
+            value = _int_to_bytes_float(value)
+        return mav.MAVLink_param_value_message(d.name.encode(), value, d.ptype, len(self.table), i)
 
     def handle(self, msg) -> list:
         t = msg.get_type()
@@ -45,7 +58,10 @@ class ParamServer:
             i = self.table.index.get(name)
             if i is None:
                 return []
-            self.table.set(name, float(msg.param_value))
+            value = float(msg.param_value)
+            if self.bytewise and msg.param_type != mav.MAV_PARAM_TYPE_REAL32:
+                value = float(_bytes_float_to_int(value))
+            self.table.set(name, value)
             return [self.value(i)]
         return []
 

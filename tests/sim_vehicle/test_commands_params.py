@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import os
 import random
+import struct
 import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from sim_vehicle.mavlink.commands import CommandServer
-from sim_vehicle.mavlink.messages import CAPABILITIES
+from sim_vehicle.mavlink.messages import CAPABILITIES, PARAM_ENCODING
 from tests.sim_vehicle.helpers import HOME, Gcs, SimProcess, free_port
 
 M = mav
@@ -89,7 +90,7 @@ def test_autopilot_version_and_home(v):
     assert ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     for bit in ("COMMAND_INT", "MAVLINK2", "MISSION_FENCE", "MISSION_RALLY", "PARAM_FLOAT"):
         assert ver.capabilities & getattr(M, f"MAV_PROTOCOL_CAPABILITY_{bit}")
-    assert ver.capabilities == CAPABILITIES
+    assert ver.capabilities == CAPABILITIES | PARAM_ENCODING[persona]
     assert ver.flight_sw_version != 0 and ver.uid != 0
     ack = gcs.command(1, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
     assert ack.result == M.MAV_RESULT_ACCEPTED and gcs.recv("AUTOPILOT_VERSION", 3)
@@ -248,3 +249,24 @@ def test_param_set_over_the_wire_changes_the_flight(sim_gcs):
     speeds = [m.groundspeed for m in gcs.collect(2.0) if m.get_type() == "VFR_HUD"]
     assert 2.7 <= max(speeds) <= 3.3, speeds
     assert gcs.recv("GLOBAL_POSITION_INT", 10, cond=lambda m: abs(m.lat - round(lat * 1e7)) < 20)
+
+
+def test_integer_params_use_the_persona_encoding(v):
+    """ArduPilot sends integers as float values (C cast), PX4 as the float's raw bytes."""
+    persona, gcs, _ = v
+    name = b"FS_GCS_ENABLE" if persona == "ardupilot" else b"NAV_DLL_ACT"
+
+    def enc(i: int) -> float:
+        return float(i) if persona == "ardupilot" else struct.unpack("<f", struct.pack("<i", i))[0]
+
+    def dec(f: float) -> int:
+        return round(f) if persona == "ardupilot" else struct.unpack("<i", struct.pack("<f", f))[0]
+
+    gcs.send(M.MAVLink_param_set_message(1, 1, name, enc(3), M.MAV_PARAM_TYPE_INT32))
+    echo = gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == name.decode())
+    assert echo.param_type in (M.MAV_PARAM_TYPE_INT8, M.MAV_PARAM_TYPE_INT32)
+    assert dec(echo.param_value) == 3
+    gcs.send(M.MAVLink_param_set_message(1, 1, name, enc(0), M.MAV_PARAM_TYPE_INT32))
+    assert (
+        dec(gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == name.decode()).param_value) == 0
+    )

@@ -14,6 +14,7 @@ mavsdk = pytest.importorskip("mavsdk.asyncio")
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync  # noqa: E402
+from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 
 SPEEDUP = "40"
@@ -54,6 +55,13 @@ async def fly(persona: str, port: int) -> dict:
             ActionAsync(system),
             TelemetryAsync(system),
         )
+        param = ParamAsync(system)  # integer and float parameters in the persona's encoding
+        if persona == "ardupilot":
+            speed, flag = "WPNAV_SPEED", "FS_GCS_ENABLE"
+        else:
+            speed, flag = "MPC_XY_CRUISE", "NAV_DLL_ACT"
+        await param.set_param_int(flag, 0)
+        seen["params"] = (await param.get_param_float(speed), await param.get_param_int(flag))
         items = fifty_items(persona)
         await mission.upload_mission(items)
         back = await mission.download_mission()
@@ -103,6 +111,7 @@ def test_mavsdk_flies_a_50_item_mission(persona):
     assert currents == sorted(currents), "progress never goes backwards"
     assert seen["progress"][-1] == (50, 50)
     assert seen["in_air"] is True  # the last item is a waypoint: it holds there
+    assert seen["params"] == ((500.0, 0) if persona == "ardupilot" else (5.0, 0))
 
 
 async def action_flight(port: int) -> dict:
