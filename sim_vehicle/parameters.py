@@ -78,7 +78,7 @@ _PX4 = [
     ParamDef("RTL_RETURN_ALT", "rtl_alt", 30.0, lo=0, hi=1500),
     ParamDef("RTL_LAND_DELAY", "rtl_loiter_time", 0.0, lo=-1, hi=300),
     ParamDef("COM_DISARM_PRFLT", "disarm_delay", 10.0, lo=-1, hi=20),
-    ParamDef("COM_ARM_CHK_ALL", "arming_check", 1, ptype=INT32, lo=0, hi=1),
+    ParamDef("SIM_ARM_CHECKS", "arming_check", 1, ptype=INT32, lo=0, hi=1),
     ParamDef("NAV_DLL_ACT", "fs_gcs_enable", 0, ptype=INT32, lo=0, hi=6),
     ParamDef("COM_DL_LOSS_T", "fs_gcs_timeout", 10.0, lo=0.5, hi=300),
     ParamDef("BAT1_CAPACITY", "batt_capacity", 3300, lo=-1, hi=100000),
