@@ -10,6 +10,7 @@ falls behind instead of bursting: the lag is dropped beyond MAX_LAG wall seconds
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ from sim_vehicle.personas import PERSONAS
 from sim_vehicle.trajlog import TrajectoryLog
 from sim_vehicle.transport import Endpoint, Url
 
+log = logging.getLogger(__name__)
 GUIDANCE_STEPS = 5
 TICK = 0.01  # wall s between polls
 MAX_LAG = 0.5  # wall s of sim lag tolerated before re-anchoring the clock
@@ -74,6 +76,7 @@ class Simulation:
             TrajectoryLog(cfg.log_dir, [lk.sysid for lk in self.links]) if cfg.log_dir else None
         )
         self._ticks = 0
+        self._failed: set[int] = set()
         self._rates = [lambda i=i: self.fleet.angular_rates(i) for i in range(cfg.count)]
         self.stop_event = asyncio.Event()
         self.lag_dropped = 0.0
@@ -106,15 +109,23 @@ class Simulation:
     # ------------------------------------------------------------------ stepping
     def guidance_tick(self, wall: float) -> None:
         f = self.fleet
-        log = self.log is not None and self._ticks % LOG_EVERY == 0
+        write_log = self.log is not None and self._ticks % LOG_EVERY == 0
         battery = self._ticks % BATTERY_EVERY == 0
         for i, lk in enumerate(self.links):
             b = f.battery(i) if battery else None
             s = VehicleState(f.t, f.position(i), f.velocity(i), f.attitude(i), f.on_ground(i), b)
-            ref, motors = lk.step(s, self._rates[i], wall)
+            try:
+                ref, motors = lk.step(s, self._rates[i], wall)
+            except Exception:  # an autopilot bug must not stop the other vehicles
+                if i not in self._failed:
+                    log.exception(
+                        "vehicle %d: autopilot step failed; it keeps its set-point", lk.sysid
+                    )
+                    self._failed.add(i)
+                continue
             f.set_reference(i, ref)
             f.set_motors_enabled(i, motors)
-            if log:
+            if write_log:
                 self.log.write(i, s, ref, f.wind_velocity(i), lk.ap)
         f.step(GUIDANCE_STEPS)
         self._ticks += 1
