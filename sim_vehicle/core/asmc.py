@@ -81,6 +81,11 @@ class ASMC:
         self.n, self.p, self.B, self.dt = n, params, backend, dt
         self.gains = g = gains or ASMCGains()
         self.phi_f = critically_damped(g.filter_omega, dt)
+        self._k = {
+            name: (c.lam, c.xi0, c.gamma, c.sigma, c.mu, 1.0 / c.phi, c.xi_max)
+            for name, c in (("xy", g.xy), ("z", g.z), ("att", g.att), ("yaw", g.yaw))
+        }
+        self._ixl, self._iyl = params.ix / params.l, params.iy / params.l
         for name, _ in self._XI:
             setattr(self, name, zeros(n, backend))
         for name in self._FILT:
@@ -94,11 +99,6 @@ class ASMC:
         for name in self._FILT:
             set_component(self, name, j, 0.0)
 
-    def _adapt(self, xi, s, c: Channel, live):
-        B = self.B
-        xi = xi + self.dt * (live * c.gamma * B.fabs(s) - c.sigma * (xi - c.xi0))
-        return B.clip(xi, c.xi0, c.xi_max)
-
     def _filter(self, f, df, cmd):
         """Critically damped command filter: returns (value, rate, acceleration)."""
         m00, m01, m10, m11 = self.phi_f
@@ -108,30 +108,35 @@ class ASMC:
         return cmd + e, df, -2.0 * w * df - w * w * e
 
     def compute(self, s, ref):
-        B, g, p = self.B, self.gains, self.p
-        tanh = B.tanh
+        B, g, p, h = self.B, self.gains, self.p, self.dt
+        tanh, clip, fabs = B.tanh, B.clip, B.fabs
         x, y, z, vx, vy, vz, ph, th, ps, dph, dth, dps = s
         xd, yd, zd, vxd, vyd, vzd, axd, ayd, azd, psd, dpsd = ref
         live = 1.0 - self.hold
-
-        cx, cz, ca, cy = g.xy, g.z, g.att, g.yaw
-        # x, y: acceleration commands
-        clip = B.clip
         exy, ezm, eym = g.max_error_xy, g.max_error_z, g.max_error_yaw
+        # xi <- clip(xi + h (gamma |s| - sigma (xi - xi0)), xi0, xi_max), per channel below
+        lam, xi0, gam, sig, mu, iphi, xim = self._k["xy"]
         ex, dex = clip(x - xd, -exy, exy), vx - vxd
-        sx = dex + cx.lam * ex
-        self.xi_x = xi = self._adapt(self.xi_x, sx, cx, live)
-        ax = axd - cx.lam * dex - xi * ex - cx.mu * tanh(sx / cx.phi)
+        sx = dex + lam * ex
+        self.xi_x = xi = clip(
+            self.xi_x + h * (live * gam * fabs(sx) - sig * (self.xi_x - xi0)), xi0, xim
+        )
+        ax = axd - lam * dex - xi * ex - mu * tanh(sx * iphi)
         ey, dey = clip(y - yd, -exy, exy), vy - vyd
-        sy = dey + cx.lam * ey
-        self.xi_y = xi = self._adapt(self.xi_y, sy, cx, live)
-        ay = ayd - cx.lam * dey - xi * ey - cx.mu * tanh(sy / cx.phi)
+        sy = dey + lam * ey
+        self.xi_y = xi = clip(
+            self.xi_y + h * (live * gam * fabs(sy) - sig * (self.xi_y - xi0)), xi0, xim
+        )
+        ay = ayd - lam * dey - xi * ey - mu * tanh(sy * iphi)
         # z: thrust
+        lam, xi0, gam, sig, mu, iphi, xim = self._k["z"]
         ez, dez = clip(z - zd, -ezm, ezm), vz - vzd
-        sz = dez + cz.lam * ez
-        self.xi_z = xi = self._adapt(self.xi_z, sz, cz, live)
-        azc = azd - cz.lam * dez - xi * ez
-        rob = cz.mu * tanh(sz / cz.phi)
+        sz = dez + lam * ez
+        self.xi_z = xi = clip(
+            self.xi_z + h * (live * gam * fabs(sz) - sig * (self.xi_z - xi0)), xi0, xim
+        )
+        azc = azd - lam * dez - xi * ez
+        rob = mu * tanh(sz * iphi)
         tilt = B.maximum(B.cos(ph) * B.cos(th), 0.5)
         u1 = B.maximum(p.m * (azc + p.g) / tilt - rob, 0.0)
         # tilt set-points through the command filter
@@ -139,16 +144,24 @@ class ASMC:
         self.fp, self.fdp, ddp = self._filter(self.fp, self.fdp, phc)
         self.ft, self.fdt, ddt = self._filter(self.ft, self.fdt, thc)
         # attitude
+        lam, xi0, gam, sig, mu, iphi, xim = self._k["att"]
         e, de = ph - self.fp, dph - self.fdp
-        sp = de + ca.lam * e
-        self.xi_p = xi = self._adapt(self.xi_p, sp, ca, live)
-        u2 = (p.ix / p.l) * (ddp - ca.lam * de - xi * e) - ca.mu * tanh(sp / ca.phi)
+        sp = de + lam * e
+        self.xi_p = xi = clip(
+            self.xi_p + h * (live * gam * fabs(sp) - sig * (self.xi_p - xi0)), xi0, xim
+        )
+        u2 = self._ixl * (ddp - lam * de - xi * e) - mu * tanh(sp * iphi)
         e, de = th - self.ft, dth - self.fdt
-        st = de + ca.lam * e
-        self.xi_t = xi = self._adapt(self.xi_t, st, ca, live)
-        u3 = (p.iy / p.l) * (ddt - ca.lam * de - xi * e) - ca.mu * tanh(st / ca.phi)
+        st = de + lam * e
+        self.xi_t = xi = clip(
+            self.xi_t + h * (live * gam * fabs(st) - sig * (self.xi_t - xi0)), xi0, xim
+        )
+        u3 = self._iyl * (ddt - lam * de - xi * e) - mu * tanh(st * iphi)
+        lam, xi0, gam, sig, mu, iphi, xim = self._k["yaw"]
         e, de = clip(wrap_pi(ps - psd), -eym, eym), dps - dpsd
-        sps = de + cy.lam * e
-        self.xi_s = xi = self._adapt(self.xi_s, sps, cy, live)
-        u4 = p.iz * (-cy.lam * de - xi * e) - cy.mu * tanh(sps / cy.phi)
+        sps = de + lam * e
+        self.xi_s = xi = clip(
+            self.xi_s + h * (live * gam * fabs(sps) - sig * (self.xi_s - xi0)), xi0, xim
+        )
+        u4 = p.iz * (-lam * de - xi * e) - mu * tanh(sps * iphi)
         return u1, u2, u3, u4

@@ -16,8 +16,9 @@ Rotational (sign-clean form; the paper's "+1" and "psi'' theta" terms are typese
     ddtheta = dphi dpsi (Iz - Ix)/Iy + (Jr/Iy) dphi Omega_r + (l/Iy) U3
     ddpsi   = dphi dtheta (Ix - Iy)/Iz + U4/Iz
 
-Rotors 1..4 (1 front +x body, 2 left, 3 back, 4 right; 1 and 3 spin one way, 2 and 4 the
-other)::
+Rotors 1..4 in the FLU body frame: 1 front (+x), 2 right (-y), 3 back (-x), 4 left (+y);
+1 and 3 spin counter-clockwise seen from above, 2 and 4 clockwise (so faster 2/4 yaw the body
+counter-clockwise, +psi)::
 
     U1 = b sum(Omega_i^2)            total thrust (N)
     U2 = b (Omega_4^2 - Omega_2^2)   roll force difference (N), torque = l U2

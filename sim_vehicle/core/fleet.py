@@ -21,7 +21,7 @@ from .wind import WindPreset, resolve
 
 # Below this many vehicles a loop of scalar (plain-float) vehicles beats one numpy batch,
 # whose per-call overhead is independent of N (measured by bench/bench_flight_speed.py).
-SCALAR_MAX = 8
+SCALAR_MAX = 16
 
 
 def _per_vehicle(value, n: int, what: str) -> list:
@@ -135,7 +135,7 @@ class Fleet:
         g.ctrl.reset(j)
         g.set_scalar("grounded", j, not airborne)
         set_component(g.ctrl, "hold", j, 0.0 if airborne else 1.0)
-        g.followers.pop(j, None)
+        g.attach(j, None)
         g.put(g.ref, j, Reference.hold((x, y, z), yaw).components())
 
     def set_reference(self, i: int, ref: Reference) -> None:
@@ -144,7 +144,7 @@ class Fleet:
         Detaches a follower attached with :meth:`follow`.
         """
         g, j = self._loc[i]
-        g.followers.pop(j, None)
+        g.attach(j, None)
         g.put(g.ref, j, ref.components())
 
     def follow(self, i: int, follower) -> None:
@@ -156,11 +156,12 @@ class Fleet:
         """
         g, j = self._loc[i]
         if follower is None:
-            if g.followers.pop(j, None) is not None:
+            if g.followers.get(j) is not None:
+                g.attach(j, None)
                 r = g.get(g.ref, j)
                 g.put(g.ref, j, (*r[0:3], 0, 0, 0, 0, 0, 0, r[9], 0))
             return
-        g.followers[j] = follower
+        g.attach(j, follower)
         g.put(g.ref, j, follower.components_at(self.t))
 
     def follower(self, i: int):

@@ -46,6 +46,8 @@ class VehicleGroup:
         self.k = 0
         self.steps = 0
         self.followers: dict = {}  # j (None for scalar) -> object with components_at(t)
+        self._stack = None  # vector groups: concatenated follower grids, rebuilt on change
+        self._stack_dirty = True
 
     # -- per-vehicle access (j: index in the group, None for a scalar group) --
     def get(self, comps, j) -> tuple[float, ...]:
@@ -76,9 +78,13 @@ class VehicleGroup:
         wx, wy, wz = self.wv
         p_acc, k = self.p_acc, self.k
         fol = self.followers
+        pull = None
+        if fol:
+            pull = fol[None].components_at if self.scalar else self._pull_references
+        steps = self.steps
         for _ in range(n_steps):
-            if fol:
-                ref = self._pull_references(ref, self.steps * h)
+            if pull is not None:
+                ref = pull(steps * h) if self.scalar else pull(ref, steps * h)
             c1, c2, c3, c4 = mix(*ctrl.compute(s, ref), c, B)
             if alpha:
                 w1 = c1 * en + (w1 - c1 * en) * alpha
@@ -96,22 +102,52 @@ class VehicleGroup:
                 ctrl.hold = g.astype(float)
             p_acc = p_acc + (w1 * w1 * w1 + w2 * w2 * w2 + w3 * w3 * w3 + w4 * w4 * w4)
             k += 1
-            self.steps += 1
+            steps += 1
             if k == every:
-                t = self.steps * h
+                t = steps * h
                 wx, wy, wz = self.wind.update(t, s[2], s[3], s[4], s[5])
                 self.battery.update(c.d * p_acc / k, k * h)
                 p_acc, k = 0.0 * p_acc, 0
         self.s, self.w, self.wv, self.ref = s, [w1, w2, w3, w4], [wx, wy, wz], ref
-        self.p_acc, self.k = p_acc, k
+        self.p_acc, self.k, self.steps = p_acc, k, steps
         self.grounded = ctrl.hold > 0.5
 
+    def attach(self, j, follower) -> None:
+        """Vehicle j tracks ``follower.components_at(t)`` from now on (None: detach)."""
+        if follower is None:
+            self.followers.pop(j, None)
+        else:
+            self.followers[j] = follower
+        self._stack_dirty = True
+
     def _pull_references(self, ref, t: float):
-        """Reference components from the attached followers at sim time t."""
-        if self.scalar:
-            return list(self.followers[None].components_at(t))
-        idx = list(self.followers)
-        rows = np.array([f.components_at(t) for f in self.followers.values()])
-        for k in range(11):
-            ref[k][idx] = rows[:, k]
+        """Reference components of the attached followers at sim time t (vector group)."""
+        if self._stack_dirty:
+            self._build_stack()
+        idx, t0, ih, top, off, grid = self._stack
+        if grid is None:  # generic followers: ask each one
+            rows = np.array([f.components_at(t) for f in self.followers.values()])
+        else:  # TrajectoryFollowers: one gather from their concatenated grids
+            u = np.clip((t - t0) * ih, 0.0, top)
+            k = np.minimum(u.astype(np.int64), top.astype(np.int64) - 1)
+            f = (u - k)[:, None]
+            r0 = grid[off + k]
+            rows = r0 + f * (grid[off + k + 1] - r0)
+        for c in range(11):
+            ref[c][idx] = rows[:, c]
         return ref
+
+    def _build_stack(self) -> None:
+        fol = self.followers
+        idx = np.array(list(fol), dtype=np.int64)
+        grids = [getattr(f, "grid", None) for f in fol.values()]
+        if any(g is None or not hasattr(f, "h") for g, f in zip(grids, fol.values(), strict=True)):
+            data = (idx, None, None, None, None, None)
+        else:
+            sizes = np.array([len(g) for g in grids])
+            off = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            t0 = np.array([f.t0 for f in fol.values()])
+            ih = np.array([1.0 / f.h for f in fol.values()])
+            data = (idx, t0, ih, (sizes - 1).astype(float), off, np.concatenate(grids))
+        self._stack = data
+        self._stack_dirty = False

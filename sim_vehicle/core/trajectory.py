@@ -21,6 +21,7 @@ polyline (:func:`cross_track_distance`).
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Sequence
 
 import numpy as np
@@ -235,9 +236,12 @@ class TrajectoryFollower:
         else:
             raise ValueError("yaw must be 'heading' or 'fixed'")
         self.grid_t = tg
-        self.grid = np.hstack([x, v, a, psi, dpsi])  # (n, 11) reference components
-        self._rows = [tuple(r) for r in self.grid.tolist()]
+        # (n, 11) reference components, stored once as doubles (88 B per 10 ms); the numpy
+        # view is what a vector group gathers from, the flat array what scalar lookups slice
+        self._flat = array("d", np.hstack([x, v, a, psi, dpsi]).ravel().tobytes())
+        self.grid = np.frombuffer(self._flat, dtype=float).reshape(n, 11)
         self._n = n
+        self._ih = 1.0 / self.h
 
     @classmethod
     def goto(cls, start, target, speed: float, t0: float = 0.0, **kw) -> TrajectoryFollower:
@@ -249,17 +253,18 @@ class TrajectoryFollower:
         """Time (s) from t0 to the last waypoint's stamp."""
         return self.t_end - self.t0
 
-    def components_at(self, t: float) -> tuple[float, ...]:
+    def components_at(self, t: float) -> list[float]:
         """The 11 reference components (see :mod:`.controller`) at sim time t."""
-        u = (t - self.t0) / self.h
+        u = (t - self.t0) * self._ih
+        g = self._flat
         if u <= 0.0:
-            return self._rows[0]
+            return list(g[0:11])
         k = int(u)
         if k >= self._n - 1:
-            return self._rows[-1]
+            return list(g[-11:])
         f = u - k
-        r0, r1 = self._rows[k], self._rows[k + 1]
-        return tuple(a + f * (b - a) for a, b in zip(r0, r1, strict=True))
+        b = 11 * k
+        return [a + f * (c - a) for a, c in zip(g[b : b + 11], g[b + 11 : b + 22], strict=True)]
 
     def reference_at(self, t: float) -> Reference:
         """Smoothed reference (x_d, dx_d, ddx_d, yaw, yaw rate) at sim time t."""
