@@ -270,3 +270,40 @@ def test_integer_params_use_the_persona_encoding(v):
     assert (
         dec(gcs.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == name.decode()).param_value) == 0
     )
+
+
+def test_gcs_heartbeat_loss_over_udp_triggers_rtl(sim_gcs):
+    """End to end: heartbeats from SYSID_MYGCS (255) over UDP, then silence for FS_GCS_TIMEOUT
+    wall seconds -> RTL, the vehicle lands at home and disarms."""
+    fs = ("--param", "FS_GCS_ENABLE=1", "--param", "FS_GCS_TIMEOUT=1")
+    rtl_here = ("--param", "RTL_ALT=500", "--param", "RTL_LOIT_TIME=0")  # no climb, no loiter
+    _, gcs = sim_gcs("--speedup", "10", *fs, *rtl_here)
+
+    sent = [0.0]
+
+    def wait(mtype, timeout, cond):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            gcs.heartbeat()
+            sent[0] = time.monotonic()
+            m = gcs.recv(mtype, 0.3, cond=cond, sysid=1)
+            if m is not None:
+                return m
+        return None
+
+    base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    wait("HEARTBEAT", 2, lambda m: True)
+    time.sleep(0.3)
+    assert gcs.command(1, M.MAV_CMD_DO_SET_MODE, base, 4).result == M.MAV_RESULT_ACCEPTED
+    assert gcs.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert (
+        gcs.command(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5).result == M.MAV_RESULT_ACCEPTED
+    )
+    assert wait("GLOBAL_POSITION_INT", 10, lambda m: m.relative_alt > 4500) is not None
+    # no more heartbeats from here on
+    rtl = gcs.recv("HEARTBEAT", 5, cond=lambda m: m.custom_mode == 6, sysid=1)
+    assert rtl is not None and time.monotonic() - sent[0] >= 1.0  # FS_GCS_TIMEOUT
+    armed = M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert gcs.recv("HEARTBEAT", 15, cond=lambda m: not m.base_mode & armed, sysid=1) is not None
+    pos = gcs.recv("GLOBAL_POSITION_INT", 3, sysid=1)
+    assert abs(pos.lat - 404168000) < 10 and abs(pos.lon - (-37038000)) < 10  # home
