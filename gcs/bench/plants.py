@@ -44,6 +44,8 @@ def run(
 
     plants = list_plants()
     jobs = [(p, pat, k, l) for p in plants for pat in patterns for k in uavs for l in lanes]
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     rows = []
     for info, pat, k, l in tqdm(
         jobs, desc="plants", unit="plan", disable=not progress, file=sys.stderr

@@ -112,7 +112,33 @@ def run(
         out.mkdir(parents=True, exist_ok=True)
         write_csv(cells, out / "tables.csv")
         (out / "tables.md").write_text(text)
+        plot(cells, ks, ms, out / "tables.png")
     return {"cells": cells, "summary": summary, "text": text}
+
+
+def plot(cells, ks, ms, path: Path) -> None:
+    """C per zone count for each fleet size: ours (lines) beside the paper (markers)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(ks), figsize=(4 * len(ks), 3.6), sharey=False, squeeze=False)
+    for ax, k in zip(axes[0], ks, strict=True):
+        for pat, colour in (("SP", "#1f77b4"), ("BF", "#d62728")):
+            ours = [cells[(k, m, pat)].c_nm for m in ms]
+            paper = [cells[(k, m, pat)].paper_c for m in ms]
+            label = "spiral" if pat == "SP" else "back-and-forth"
+            ax.plot(ms, ours, "-", color=colour, label=f"{label} (ours)")
+            ax.plot(ms, paper, "o", color=colour, mfc="none", label=f"{label} (paper)")
+        ax.set_title(f"{k} UAVs")
+        ax.set_xlabel("zones")
+        ax.grid(True, linewidth=0.3)
+    axes[0][0].set_ylabel("mission cost C (m)")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def summarise(cells, ks, ms) -> dict:
