@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import itertools
 
-from sim_vehicle.core import WIND_PRESETS, Fleet, TrajectoryFollower
+from sim_vehicle.core import WIND_PRESETS, ASMCGains, Fleet, PIDGains, TrajectoryFollower
 
 LANE, SPEED, ALTS = 4.0, 2.0, (20.0, 25.0, 30.0)
 STARTS = ((49.2, -9.0), (50.0, -10.2), (50.8, -9.0))  # pairwise < 2 m
@@ -114,8 +114,11 @@ def builtin_paths(pattern: str):
 
 
 # ----------------------------------------------------------------- flight
-def fly(shares, controller, winds, seed):
-    fleet = Fleet(3, controller=controller, wind=winds, seed=seed)
+def fly(shares, controller, winds, seed, max_tilt=None):
+    gains = None
+    if max_tilt is not None:
+        gains = (ASMCGains if controller == "asmc" else PIDGains)(max_tilt=max_tilt)
+    fleet = Fleet(3, controller=controller, wind=winds, seed=seed, gains=gains)
     tfs = []
     for k in range(3):
         start = (*STARTS[k], ALTS[k])
@@ -183,12 +186,28 @@ def plot(path, title, pos, des, tfs):
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    t = (np.arange(pos.shape[1]) + 1) * 0.01
+    for k in range(3):
+        ax.plot(
+            t, np.linalg.norm(pos[k] - des[k], axis=1), color=colours[k], lw=0.8, label=f"drone{k}"
+        )
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("||x - x_d|| (m)")
+    ax.set_title(f"{title}: position error")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path.with_name(path.stem + "_error.png"), dpi=120)
+    plt.close(fig)
+
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("bench_out/flight_tracking"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--max-tilt", type=float, help="tilt limit (rad) of both controllers")
+    ap.add_argument("--only", help="run only scenarios whose label contains this")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -204,12 +223,14 @@ def main(argv=None):
         "spiral x2 wind": ("2x medium", "none", "2x strong"),
     }
     results, sources = [], {}
+    if args.only:
+        scenarios = [s for s in scenarios if args.only in s[0]]
     for label, pattern, winds in scenarios:
         shares, src = plan_paths(pattern)
         sources[pattern] = src
         for controller in ("asmc", "pid"):
             t = time.perf_counter()
-            per_uav, pos, des, tfs = fly(shares, controller, winds, args.seed)
+            per_uav, pos, des, tfs = fly(shares, controller, winds, args.seed, args.max_tilt)
             wall = time.perf_counter() - t
             for k, r in enumerate(per_uav):
                 results.append(

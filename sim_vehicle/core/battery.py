@@ -4,7 +4,10 @@ Electrical power = shaft power / efficiency + avionics, with shaft power of roto
 its drag torque times speed, ``d Omega_i^3`` (W). The pack is an open-circuit voltage
 E(state of charge) behind an internal resistance R: ``P = (E - I R) I`` gives the current
 ``I = (E - sqrt(E^2 - 4 R P)) / 2R`` and the terminal voltage ``V = E - I R`` (sag).
-Charge is integrated exactly per update, so the consumed charge never decreases.
+Charge is integrated exactly per update, so the consumed charge never decreases. With the
+defaults (3S 2200 mAh, 60 mOhm, 70 % efficiency, 2 W avionics) the OS4 hovers on about
+52 W: 4.2 A at 12.3 V, some 30 minutes. Updated with the wind (every 20 ms), from the mean
+shaft power since the last update.
 """
 
 from __future__ import annotations

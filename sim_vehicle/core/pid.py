@@ -81,7 +81,7 @@ class CascadedPID:
         az = azd + k.vel_z_p * ez + self.ivz
         # acceleration -> attitude set-point and thrust
         phd, thd, _ = tilt_from_accel(ax, ay, az, ps, p.g, k.max_tilt, B)
-        u1 = p.m * B.maximum(az + p.g, 0.0) / (B.cos(ph) * B.cos(th))
+        u1 = p.m * B.maximum(az + p.g, 0.0) / B.maximum(B.cos(ph) * B.cos(th), 0.5)
         # attitude P -> rate PI -> angular acceleration -> torque
         rp = k.att_p * (phd - ph)
         rq = k.att_p * (thd - th)
