@@ -11,6 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from gcs.planning.planner import plan
+from gcs.plot import plot_plan
 from gcs.planning.route import polyline_length
 from gcs.scenario_io import list_plants, plant_scenario
 
@@ -63,6 +64,10 @@ def run(
         region_len = sum(polyline_length(v) for v in p.region_paths.values())
         polys = {r.id: r.shape for r in sc.regions}
         disk = coverage_fractions(polys, [u.waypoints for u in p.uavs if u.waypoints], l, "disk")
+        if out is not None and k == 3 and l == 5.0:
+            (out / "plants").mkdir(exist_ok=True)
+            title = f"{info.name}: {pat}, 3 UAVs, 5 m lanes, C = {p.cost:.0f} m"
+            plot_plan(sc, p, out / "plants" / f"plant{info.index}-{pat}.png", title=title)
         rows.append(
             {
                 "plant": info.index,
