@@ -259,7 +259,8 @@ def simulated(n: int, trials: int, rates: list[float]) -> list[dict]:
             machine = MissionUpload(items, 1)
             clock = {"end": 0.0}
             try:
-                simulate(machine, vehicle, loss_of(p), loss_of(p), seed=seed)
+                # a 1000-item upload at 30 % loss takes minutes of (virtual) link time
+                simulate(machine, vehicle, loss_of(p), loss_of(p), seed=seed, max_time=7200)
             except GCSError:
                 continue
             finally:
@@ -291,9 +292,14 @@ def main() -> None:
     ap.add_argument("--sim-trials", type=int, default=100)
     ap.add_argument("--rates", default="0.1,0.3")
     ap.add_argument("--skip-real-lossy", action="store_true")
+    ap.add_argument("--only-virtual", action="store_true")
     args = ap.parse_args()
     rates = [float(r) for r in args.rates.split(",")]
-    out = {"loopback": asyncio.run(loopback(args.items, args.reps))}
+    out: dict = {}
+    if args.only_virtual:
+        out["lossy_virtual"] = simulated(args.items, args.sim_trials, rates)
+        return
+    out["loopback"] = asyncio.run(loopback(args.items, args.reps))
     print(json.dumps(out["loopback"]), flush=True)
     if not args.skip_real_lossy:
         out["lossy_udp"] = asyncio.run(lossy(args.lossy_items, args.lossy_trials, rates))

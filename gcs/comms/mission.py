@@ -222,10 +222,18 @@ class MissionUpload(_Transfer):
             return []
         if self.restarts_left > 0:
             return self._restart(now)
+        if self._all_asked():
+            return self._fail(
+                VehicleTimeout(
+                    f"vehicle {self.target_system}: {self.what}: all {len(self.items)} items "
+                    f"were sent but no MISSION_ACK came in {self.restarts + 1} attempt(s); "
+                    "the vehicle may or may not hold the new mission (download it to check)"
+                )
+            )
         return self._fail(
             VehicleTimeout(
                 f"vehicle {self.target_system}: {self.what} stalled after "
-                f"{len(self.sent)} of {len(self.items)} items were requested: no request "
+                f"{len(self._sent_now)} of {len(self.items)} items were requested: no request "
                 f"for {silent:.1f} s; the vehicle did not confirm the mission"
             )
         )
