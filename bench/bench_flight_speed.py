@@ -82,8 +82,8 @@ def many_vehicles(seconds: float):
     """Wall time per physics step for growing fleets (ASMC, strong wind)."""
     rows = []
     plan = [("scalar", True, (1, 4, 8, 16))]
-    plan += [("vector", False, (1, 10, 50, 100, 200, 500, 1000))]
-    plan += [("vector", True, (1, 10, 50, 100, 200, 500))]
+    plan += [("vector", False, (1, 10, 50, 100, 200, 500, 1000, 2000, 5000))]
+    plan += [("vector", True, (1, 10, 50, 100, 200, 500, 1000))]  # ~0.9 MB per follower
     for backend, mission, sizes in plan:
         for n in sizes:
             if backend == "scalar":
@@ -168,6 +168,7 @@ def main(argv=None):
     )
     print(f"load average during the run: {os.getloadavg()}")
     if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"single": single, "many": many, "at_1x": n1x}, indent=1))
 
 
