@@ -41,7 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--connect", required=True, help="udpout:HOST:PORT | udpin:HOST:PORT | tcpin:HOST:PORT"
     )
     p.add_argument("--speedup", type=float, default=1.0, help="sim time / wall time")
-    p.add_argument("--wind", choices=WINDS, default="none")
+    p.add_argument(
+        "--wind",
+        default="none",
+        help="none|light|medium|strong, or one per vehicle: none,medium,strong",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--log", metavar="DIR", help="write true and desired trajectories here")
     p.add_argument("--port-per-vehicle", action="store_true", help="vehicle k uses PORT + k")
@@ -61,6 +65,11 @@ def config_from_args(argv: list[str] | None) -> SimConfig:
         url = parse_url(a.connect)
     except ValueError as e:
         parser.error(str(e))
+    winds = a.wind.split(",")
+    if any(w not in WINDS for w in winds) or len(winds) not in (1, a.count):
+        parser.error(
+            f"--wind must be one of {'|'.join(WINDS)}, or {a.count} of them comma-separated"
+        )
     if a.count < 1 or a.count > 250:
         parser.error(f"--count must be 1..250, got {a.count}")
     if a.sysid_start < 1 or a.sysid_start + a.count - 1 > 254:
@@ -96,7 +105,7 @@ def config_from_args(argv: list[str] | None) -> SimConfig:
         spacing=a.spacing,
         url=url,
         speedup=a.speedup,
-        wind=a.wind,
+        wind=winds[0] if len(winds) == 1 else winds,
         seed=a.seed,
         log_dir=a.log,
         port_per_vehicle=a.port_per_vehicle,

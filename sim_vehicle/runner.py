@@ -42,7 +42,7 @@ class SimConfig:
     spacing: float = 5.0
     url: Url = field(default_factory=lambda: Url("udpout", "127.0.0.1", 14550))
     speedup: float = 1.0
-    wind: str = "none"
+    wind: str | list[str] = "none"  # one preset, or one per vehicle
     seed: int = 0
     log_dir: str | None = None
     port_per_vehicle: bool = False

@@ -30,7 +30,8 @@ BASE = ["--home", HOME_ARG, "--connect", "udpout:127.0.0.1:14550"]
         ([*BASE, "--count", "0"], "--count"),
         ([*BASE, "--sysid-start", "250", "--count", "10"], "system ids"),
         ([*BASE, "--speedup", "0"], "--speedup"),
-        ([*BASE, "--wind", "hurricane"], "invalid choice"),
+        ([*BASE, "--wind", "hurricane"], "--wind must be"),
+        ([*BASE, "--count", "3", "--wind", "none,strong"], "--wind must be"),
         ([*BASE, "--autopilot", "inav"], "invalid choice"),
         ([*BASE, "--param", "NOPE=1"], "no parameter"),
         ([*BASE, "--param", "WPNAV_SPEED"], "NAME=NUMBER"),
@@ -114,7 +115,10 @@ def test_tcpin():
 
 
 def test_log_writes_true_and_desired_trajectories(tmp_path):
+    """Also: wind per vehicle (the paper's scenario has calm and windy drones side by side)."""
     sim = SimProcess(
+        "--wind",
+        "none,strong",
         "--connect",
         f"udpout:127.0.0.1:{free_port()}",
         "--speedup",
@@ -132,6 +136,9 @@ def test_log_writes_true_and_desired_trajectories(tmp_path):
         assert {"t", "x", "y", "z", "x_d", "y_d", "z_d", "mode"} <= set(rows[0])
         assert float(rows[-1]["t"]) > float(rows[0]["t"])
     assert float(rows[0]["x"]) == pytest.approx(5.0)  # homes --spacing (5 m) apart
+    assert any(float(r["wind_x"]) != 0.0 for r in rows)  # vehicle 2 has the strong wind
+    with open(tmp_path / "vehicle_1.csv") as f:
+        assert all(float(r["wind_x"]) == 0.0 for r in csv.DictReader(f))
 
 
 def test_gps_noise_only_on_the_raw_fix(sim_gcs):
