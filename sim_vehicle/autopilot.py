@@ -145,15 +145,17 @@ class Autopilot(MissionFlow, Failsafes):
         self._gcs_failsafe(wall)
         acc: Vec = (0.0, 0.0, 0.0)
         while self.queue:
-            act, _ = self.queue[0]
+            act, on_done = self.queue[0]
             if not act.done:
                 self.ref_pos, self.ref_vel, acc = act.step(self, s.t)
                 if not act.done:
                     break
-            self.queue.pop(0)
-            cb = _
-            if cb is not None:
-                cb()
+            queue = self.queue
+            queue.pop(0)
+            if on_done is not None:
+                on_done()
+            if self.queue is not queue:
+                continue  # the callback re-planned (and started) or cleared the queue
             if self.queue:
                 self.queue[0][0].start(self, s.t)
             elif self.armed:
