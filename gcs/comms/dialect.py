@@ -91,3 +91,43 @@ _extend(
         ("rally_points_id", "uint32_t", "I"),
     ],
 )
+
+
+def _simple(cls: type) -> bool:
+    return sum(cls.lengths) == len(cls.lengths) and not any(
+        t.startswith("char") for t in cls.fieldtypes
+    )
+
+
+# message classes without arrays or strings: the fast decoder's domain
+_SIMPLE = {msg_id: cls for msg_id, cls in mavlink.mavlink_map.items() if _simple(cls)}
+
+
+def fast_decode(data: bytes) -> Any:
+    """Decode one whole unsigned MAVLink 2 frame of a simple message type (no arrays, no
+    strings) in about half of pymavlink's time; None when ``data`` is anything else (the
+    caller then uses pymavlink's parser) or its CRC is wrong. The message object is what
+    pymavlink's ``decode`` builds: same class, fields, header and raw buffer."""
+    n = len(data)
+    if n < 12 or data[0] != 0xFD or data[2] != 0 or n != data[1] + 12:
+        return None
+    msg_id = data[7] | (data[8] << 8) | (data[9] << 16)
+    cls = _SIMPLE.get(msg_id)
+    if cls is None:
+        return None
+    crc = mavlink.x25crc(data[1:-2])
+    crc.accumulate(bytes((cls.crc_extra,)))
+    if crc.crc != data[-2] | (data[-1] << 8):
+        return None
+    payload = data[10:-2]
+    size = cls.unpacker.size
+    if len(payload) < size:
+        payload += bytes(size - len(payload))
+    t = cls.unpacker.unpack(payload[:size])
+    msg = cls(*[t[o] for o in cls.orders])
+    msg._signed = False
+    msg._msgbuf = bytearray(data)
+    msg._payload = data[10:-2]
+    msg._crc = crc.crc
+    msg._header = mavlink.MAVLink_header(msg_id, 0, data[3], data[1], data[4], data[5], data[6])
+    return msg

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.comms.dialect import GCS_COMPONENT, GCS_SYSTEM, new_codec
+from gcs.comms.dialect import GCS_COMPONENT, GCS_SYSTEM, fast_decode, new_codec
 from gcs.comms.heartbeat import gcs_heartbeat
 from gcs.comms.tlog import TlogWriter
 from gcs.comms.transport import Transport, open_transport
@@ -40,24 +40,6 @@ class SourceStats:
                 self.lost += gap
         self.last_seq = seq
         self.received += 1
-
-
-def _fast_decode(decoder: Any, data: bytes) -> list[Any] | None:
-    """One whole unsigned MAVLink 2 frame per datagram, the usual case on UDP: decode it
-    directly instead of byte by byte (half the receive cost). Anything else -> None, and the
-    regular stateful parser takes it."""
-    if (
-        len(data) > 12
-        and data[0] == 0xFD
-        and data[2] == 0
-        and len(data) == data[1] + 12
-        and decoder.buf_len() == 0
-    ):
-        try:
-            return [decoder.decode(bytearray(data))]
-        except Exception:
-            return None
-    return None
 
 
 class Link:
@@ -107,7 +89,8 @@ class Link:
         if decoder is None:
             decoder = self._decoders[peer] = new_codec(self.system, self.component)
         try:
-            msgs = _fast_decode(decoder, data) or decoder.parse_buffer(data) or []
+            msg = fast_decode(data) if decoder.buf_len() == 0 else None
+            msgs = [msg] if msg is not None else decoder.parse_buffer(data) or []
         except Exception:  # a garbled frame the robust parser still chokes on
             return
         now = time.time() if self.tlog is not None else 0.0

@@ -177,3 +177,44 @@ def test_opaque_id_extension_on_the_wire():
     cur = mavlink.MAVLink_mission_current_message(3, 10, 2, 0, mission_id=99)
     got = new_codec().parse_buffer(cur.pack(c))[0]
     assert (got.seq, got.total, got.mission_id) == (3, 10, 99)
+
+
+def test_fast_decode_equals_pymavlink():
+    import math
+    import random
+
+    from gcs.comms.dialect import fast_decode
+    from gcs.comms.items import MissionItem
+
+    rng = random.Random(5)
+    enc, dec = new_codec(7, 1), new_codec()
+    msgs = [
+        mavlink.MAVLink_mission_request_int_message(255, 190, 5, 0),
+        mavlink.MAVLink_mission_ack_message(255, 190, 0, 1, 99),
+        mavlink.MAVLink_mission_count_message(1, 1, 500, 0, opaque_id=3),
+        mavlink.MAVLink_heartbeat_message(2, 3, 81, 4, 4, 3),
+        mavlink.MAVLink_global_position_int_message(1, 404168000, -37038000, 6, 2, -1, 2, 5, 9),
+        mavlink.MAVLink_command_ack_message(400, 0, 0, 0, 255, 190),
+    ]
+    msgs += [
+        MissionItem(
+            16, param4=math.nan, x=rng.randint(-9 * 10**8, 9 * 10**8), z=rng.random()
+        ).to_msg(255, 190, rng.randint(0, 999))
+        for _ in range(100)
+    ]
+    for msg in msgs:
+        data = msg.pack(enc)
+        enc.seq = (enc.seq + 1) % 256
+        a, b = dec.decode(bytearray(data)), fast_decode(data)
+        assert type(a) is type(b)
+        for f in a.get_fieldnames():
+            va, vb = getattr(a, f), getattr(b, f)
+            assert va == vb or (math.isnan(va) and math.isnan(vb)), f
+        assert (a.get_srcSystem(), a.get_seq(), bytes(a.get_msgbuf())) == (
+            b.get_srcSystem(), b.get_seq(), bytes(b.get_msgbuf())
+        )  # fmt: skip
+    corrupt = bytearray(msgs[0].pack(enc))
+    corrupt[-1] ^= 1
+    assert fast_decode(bytes(corrupt)) is None  # bad CRC: left to pymavlink's parser
+    text = mavlink.MAVLink_statustext_message(4, b"PreArm", 0, 0).pack(enc)
+    assert fast_decode(text) is None  # strings are pymavlink's business
