@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Creates .venv (Python >= 3.11) and installs the project with its test extra.
-# Re-installs only when pyproject.toml changed since the last install.
+# Re-installs only when pyproject.toml or this script changed since the last install.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -21,11 +21,16 @@ if [ ! -x .venv/bin/python ]; then
   echo "bootstrap: creating .venv with $py" >&2
   "$py" -m venv .venv
 fi
-stamp=.venv/.installed-$(sha1sum pyproject.toml | cut -c1-12)
+stamp=.venv/.installed-$(cat pyproject.toml scripts/bootstrap.sh | sha1sum | cut -c1-12)
 if [ ! -f "$stamp" ]; then
   echo "bootstrap: installing the project and its test extra (first run takes a minute)" >&2
   .venv/bin/python -m pip install -q --upgrade pip >/dev/null
   .venv/bin/python -m pip install -q -e ".[test]"
+  # MAVProxy is an independent MAVLink peer for the emulator's tests. Its declared
+  # dependencies pull in GUI stacks (wxPython, opencv, ~850 MB) that headless use never
+  # imports, so it is installed without them; pyserial is the one it needs.
+  .venv/bin/python -m pip install -q pyserial
+  .venv/bin/python -m pip install -q --no-deps "MAVProxy>=1.8.70"
   rm -f .venv/.installed-*
   touch "$stamp"
 fi
