@@ -1,7 +1,8 @@
 """Mission upload benchmark: our GCS vs MAVSDK's MissionRaw client, same MAVSDK vehicle.
 
-1. Loopback, 1000 items: the MAVSDK vehicle (MissionRawServer) sends to two ports, one for our
-   GCS and one for a MAVSDK ground station; uploads alternate, the median of ``--reps`` counts.
+1. Loopback, 1000 items: one MAVSDK vehicle (MissionRawServer) instance, first connected to
+   our GCS, then to a MAVSDK ground station (see ``loopback`` for why not both at once); the
+   median of ``--reps`` uploads each.
 2. Lossy links (seeded LossyUdpProxy, drop each way, plus 5 % duplicates and 10 % reorders),
    real UDP against the same kind of MAVSDK vehicle: completion (exact, checked against what
    MissionRawServer received) and time, ours and MAVSDK's, ``--lossy-trials`` per rate with
@@ -81,8 +82,9 @@ class Vehicle:
     async def __aenter__(self):
         self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
         await self.sdk.__aenter__()
-        for port in self.ports:
-            await self.sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
+        self.handles = [
+            await self.sdk.add_any_connection(f"udpout://127.0.0.1:{port}") for port in self.ports
+        ]
         self.server = MissionRawServer(await self.sdk.server_component())
         loop = asyncio.get_running_loop()
         self.plans: asyncio.Queue = asyncio.Queue()
@@ -100,6 +102,12 @@ class Vehicle:
                 result, items = await self.plans.get()
                 if result.name == "SUCCESS":
                     return items
+
+    async def reconnect(self, port: int) -> None:
+        """Drop the current connections and send to ``port`` instead (same vehicle)."""
+        for handle in self.handles:
+            await self.sdk.remove_connection(handle)
+        self.handles = [await self.sdk.add_any_connection(f"udpout://127.0.0.1:{port}")]
 
     def drain(self) -> None:
         while not self.plans.empty():
@@ -133,21 +141,29 @@ class SdkGcs:
 
 
 async def loopback(n: int, reps: int) -> dict:
+    """Ours, then MAVSDK's client, against one MAVSDK vehicle instance. The vehicle talks to
+    one ground station at a time: with two connections at once, MAVSDK 4.1's vehicle answers
+    our requests about 3x slower (it does not slow its own client down), which would measure
+    MAVSDK rather than us."""
     items = route(n)
     sdk_list = sdk_items(items)
     ours, theirs = [], []
     async with Network(discover=False) as net:
         link = await net.add_link("udpin:127.0.0.1:0")
-        sdk_port = link.local_address[1] + 1
-        async with Vehicle([link.local_address[1], sdk_port]) as vehicle:
+        async with Vehicle([link.local_address[1]]) as vehicle:
             [v] = await net.wait_vehicles(1, timeout=10)
-            async with SdkGcs(sdk_port) as gcs:
+            for _ in range(reps):
+                vehicle.drain()
+                t0 = time.perf_counter()
+                await v.upload_mission(items)
+                ours.append(time.perf_counter() - t0)
+                assert exact(items, await vehicle.received()), "our upload not exact"
+            await net.close()
+            sdk_port = _free_port()
+            async with SdkGcsLater(sdk_port) as gcs:
+                await vehicle.reconnect(sdk_port)
+                await gcs.connect()
                 for _ in range(reps):
-                    vehicle.drain()
-                    t0 = time.perf_counter()
-                    await v.upload_mission(items)
-                    ours.append(time.perf_counter() - t0)
-                    assert exact(items, await vehicle.received()), "our upload not exact"
                     vehicle.drain()
                     t0 = time.perf_counter()
                     await gcs.upload(sdk_list, 30)
@@ -155,7 +171,9 @@ async def loopback(n: int, reps: int) -> dict:
                     assert exact(items, await vehicle.received()), "MAVSDK upload not exact"
     o, t = statistics.median(ours), statistics.median(theirs)
     return {"items": n, "reps": reps, "ours_s": round(o, 4), "mavsdk_s": round(t, 4),
-            "ratio": round(o / t, 2), "ours_all": [round(x, 4) for x in ours],
+            "ratio": round(o / t, 2), "ours_min_s": round(min(ours), 4),
+            "mavsdk_min_s": round(min(theirs), 4),
+            "ours_all": [round(x, 4) for x in ours],
             "mavsdk_all": [round(x, 4) for x in theirs]}  # fmt: skip
 
 
