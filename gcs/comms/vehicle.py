@@ -138,6 +138,11 @@ class Vehicle:
                 report.differences = compare_items(
                     numbered(items, mission_type), got.items, self.flavour
                 )
+                if res.opaque_id and got.opaque_id and res.opaque_id != got.opaque_id:
+                    # the vehicle's mission changed between our upload and the download
+                    report.differences.append(
+                        f"opaque_id: upload acked {res.opaque_id}, vehicle now has {got.opaque_id}"
+                    )
                 report.verified = not report.differences
             report.seconds = time.monotonic() - t0
         if report.verified is False:
