@@ -4,14 +4,22 @@ ArduCopter calls the cruise speed WPNAV_SPEED and counts it in cm/s; PX4 calls i
 in m/s. The autopilot logic reads internal settings in SI units (`table.get("wp_speed")`); the
 wire sees the persona's names, units and defaults. Every entry here is read by the autopilot, so
 setting one over MAVLink really changes the behaviour (except the read-only identity ones).
+
+The controller-gain entries (keys in `GAINS`: ASMC_* for the ASMC, PSC_* / MPC_*_P.. for the
+cascaded PID) are not read by the autopilot but pushed into the flight core: `bind_gains` makes
+a table call `Fleet.set_gains` for its vehicle at start and on every accepted PARAM_SET. A
+vehicle flying the other controller keeps such a value in its table without using it.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as mav
+
+from sim_vehicle.core import ASMCGains
 
 INT32 = mav.MAV_PARAM_TYPE_INT32
 INT8 = mav.MAV_PARAM_TYPE_INT8
@@ -63,7 +71,23 @@ _ARDUPILOT = [
     ParamDef("BATT_CRT_MAH", "batt_crt_mah", 0, lo=0, hi=1000000),
     ParamDef("BATT_FS_LOW_ACT", "batt_fs_low_act", 2, ptype=INT8, lo=0, hi=5),
     ParamDef("BATT_FS_CRT_ACT", "batt_fs_crt_act", 1, ptype=INT8, lo=0, hi=5),
+    ParamDef("PSC_POSXY_P", "pid_pos_xy_p", 1.0, lo=0.05, hi=10),
+    ParamDef("PSC_VELXY_P", "pid_vel_xy_p", 2.0, lo=0.05, hi=20),
+    ParamDef("PSC_VELXY_I", "pid_vel_xy_i", 0.5, lo=0, hi=10),
+    ParamDef("PSC_POSZ_P", "pid_pos_z_p", 1.0, lo=0.05, hi=10),
+    ParamDef("PSC_VELZ_P", "pid_vel_z_p", 4.0, lo=0.05, hi=20),
 ]
+
+# ASMC gains (no counterpart in either autopilot): the same names for both personas, SI units.
+_ASMC = [
+    ParamDef("ASMC_XY_LAMBDA", "asmc_xy_lam", 3.0, lo=0.2, hi=20),
+    ParamDef("ASMC_XY_MU", "asmc_xy_mu", 1.0, lo=0, hi=10),
+    ParamDef("ASMC_Z_LAMBDA", "asmc_z_lam", 4.0, lo=0.2, hi=20),
+    ParamDef("ASMC_ATT_LAMBDA", "asmc_att_lam", 16.0, lo=1, hi=60),
+    ParamDef("ASMC_YAW_LAMBDA", "asmc_yaw_lam", 6.0, lo=0.2, hi=30),
+    ParamDef("ASMC_MAX_TILT", "asmc_max_tilt", 0.45, lo=0.05, hi=1.0),
+]
+_ARDUPILOT += _ASMC
 
 _PX4 = [
     ParamDef("MAV_SYS_ID", "", 1, ptype=INT32, lo=1, hi=255),
@@ -85,7 +109,43 @@ _PX4 = [
     ParamDef("BAT_LOW_THR", "batt_low_frac", 0.15, lo=0.0, hi=0.5),
     ParamDef("BAT_CRIT_THR", "batt_crit_frac", 0.07, lo=0.0, hi=0.5),
     ParamDef("COM_LOW_BAT_ACT", "batt_px4_act", 3, ptype=INT32, lo=0, hi=3),
+    ParamDef("MPC_XY_P", "pid_pos_xy_p", 1.0, lo=0.05, hi=10),
+    ParamDef("MPC_XY_VEL_P_ACC", "pid_vel_xy_p", 2.0, lo=0.05, hi=20),
+    ParamDef("MPC_XY_VEL_I_ACC", "pid_vel_xy_i", 0.5, lo=0, hi=10),
+    ParamDef("MPC_Z_P", "pid_pos_z_p", 1.0, lo=0.05, hi=10),
+    ParamDef("MPC_Z_VEL_P_ACC", "pid_vel_z_p", 4.0, lo=0.05, hi=20),
+    *_ASMC,
 ]
+
+
+def _asmc_lambda(channel: str):
+    """lambda of an ASMC channel; xi_0 follows as (lambda / 2)^2 (critically damped error
+    dynamics, as all the defaults are), which stays below the bound (lambda / 1.2)^2."""
+
+    def apply(g: ASMCGains, v: float) -> ASMCGains:
+        return replace(g, **{channel: replace(getattr(g, channel), lam=v, xi0=(v / 2.0) ** 2)})
+
+    return apply
+
+
+def _pid(name: str):
+    return lambda g, v: replace(g, **{name: v})
+
+
+# internal key -> (controller, gains with that setting changed)
+GAINS: dict[str, tuple[str, Callable]] = {
+    "asmc_xy_lam": ("asmc", _asmc_lambda("xy")),
+    "asmc_xy_mu": ("asmc", lambda g, v: replace(g, xy=replace(g.xy, mu=v))),
+    "asmc_z_lam": ("asmc", _asmc_lambda("z")),
+    "asmc_att_lam": ("asmc", _asmc_lambda("att")),
+    "asmc_yaw_lam": ("asmc", _asmc_lambda("yaw")),
+    "asmc_max_tilt": ("asmc", lambda g, v: replace(g, max_tilt=v)),
+    "pid_pos_xy_p": ("pid", _pid("pos_xy_p")),
+    "pid_vel_xy_p": ("pid", _pid("vel_xy_p")),
+    "pid_vel_xy_i": ("pid", _pid("vel_xy_i")),
+    "pid_pos_z_p": ("pid", _pid("pos_z_p")),
+    "pid_vel_z_p": ("pid", _pid("vel_z_p")),
+}
 
 TABLES = {"ardupilot": _ARDUPILOT, "px4": _PX4}
 
@@ -98,6 +158,7 @@ class ParamTable:
         self.index = {d.name: i for i, d in enumerate(self.defs)}
         self.values: list[float] = [float(d.default) for d in self.defs]
         self._si: dict[str, float] = {}
+        self.listeners: list[Callable[[str, float], None]] = []  # (key, SI value) per set()
         for name, value in (overrides or {}).items():
             self.values[self.index[name]] = float(value)
         for i in range(len(self.defs)):
@@ -130,8 +191,35 @@ class ParamTable:
             value = float(round(value))
         self.values[i] = float(value)
         self._refresh(i)
+        for listener in list(self.listeners):
+            listener(d.key, self._si[d.key])
         return True
+
+    def changed(self) -> list[str]:
+        """Keys of the settings whose value differs from the default (e.g. given at start)."""
+        return [
+            d.key for d, v in zip(self.defs, self.values, strict=True) if d.key and v != d.default
+        ]
 
     def set_readonly(self, name: str, value: float) -> None:
         """Set an identity value (e.g. SYSID_THISMAV) that PARAM_SET may not change."""
         self.values[self.index[name]] = float(value)
+
+
+def bind_gains(table: ParamTable, fleet, i: int) -> None:
+    """Let the gain parameters of `table` drive vehicle `i` of `fleet` (a core `Fleet`).
+
+    Values that differ from the defaults are applied now, and every accepted `set()` of a gain
+    of the vehicle's controller calls `fleet.set_gains(i, ...)` (from the next physics step on,
+    without resetting the vehicle). Gains of the other controller stay in the table, unused.
+    """
+
+    def apply(key: str, value: float) -> None:
+        entry = GAINS.get(key)
+        if entry is None or entry[0] != fleet.controller(i):
+            return
+        fleet.set_gains(i, entry[1](fleet.gains(i), value))
+
+    for key in table.changed():
+        apply(key, table.get(key))
+    table.listeners.append(apply)

@@ -20,6 +20,7 @@ from sim_vehicle.core import Fleet
 from sim_vehicle.core.gps import GpsNoise
 from sim_vehicle.geo import LocalFrame
 from sim_vehicle.mavlink.link import VehicleLink
+from sim_vehicle.parameters import bind_gains
 from sim_vehicle.personas import PERSONAS
 from sim_vehicle.trajlog import TrajectoryLog
 from sim_vehicle.transport import Endpoint, Url
@@ -62,6 +63,7 @@ class Simulation:
             home = (i * cfg.spacing, 0.0, 0.0)
             self.fleet.reset(i, position=home, yaw=math.pi / 2)  # facing north
             link = VehicleLink(cfg.sysid_start + i, persona, cfg.home, home, wall, cfg.params)
+            bind_gains(link.params, self.fleet, i)  # gain parameters -> this vehicle's controller
             # stagger telemetry so N vehicles do not send in one burst
             for k in link.telemetry.due_at:
                 link.telemetry.due_at[k] = wall + (i % 50) * 0.002

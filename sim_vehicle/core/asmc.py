@@ -26,7 +26,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .backend import wrap_pi
-from .controller import critically_damped, set_component, tilt_from_accel, zeros
+from .controller import (
+    check_finite,
+    critically_damped,
+    per_vehicle,
+    set_component,
+    tilt_from_accel,
+    zeros,
+)
 from .params import QuadParams
 
 
@@ -77,14 +84,13 @@ class ASMC:
     )
     _FILT = ("fp", "fdp", "ft", "fdt")
 
+    gains_type = ASMCGains
+
     def __init__(self, n: int, params: QuadParams, backend, dt: float, gains=None):
         self.n, self.p, self.B, self.dt = n, params, backend, dt
-        self.gains = g = gains or ASMCGains()
-        self.phi_f = critically_damped(g.filter_omega, dt)
-        self._k = {
-            name: (c.lam, c.xi0, c.gamma, c.sigma, c.mu, 1.0 / c.phi, c.xi_max)
-            for name, c in (("xy", g.xy), ("z", g.z), ("att", g.att), ("yaw", g.yaw))
-        }
+        self.gains = g = gains or ASMCGains()  # construction gains; per vehicle: gains_of(j)
+        self._per = [g] * n
+        self._load()
         self._ixl, self._iyl = params.ix / params.l, params.iy / params.l
         for name, _ in self._XI:
             setattr(self, name, zeros(n, backend))
@@ -93,29 +99,74 @@ class ASMC:
         self.hold = zeros(n, backend)
         self.reset(None if backend.name == "scalar" else slice(None))
 
-    def reset(self, j) -> None:
+    def _row(self, g: ASMCGains) -> tuple[float, ...]:
+        """Every number compute() needs from one vehicle's gains, flat."""
+        out: list[float] = []
+        for c in (g.xy, g.z, g.att, g.yaw):
+            out += (c.lam, c.xi0, c.gamma, c.sigma, c.mu, 1.0 / c.phi, c.xi_max)
+        out += (g.max_error_xy, g.max_error_z, g.max_error_yaw, g.max_tilt, g.filter_omega)
+        return (*out, *critically_damped(g.filter_omega, self.dt))
+
+    def _load(self) -> None:
+        """Effective gains: plain floats where all vehicles agree, else (n,) arrays."""
+        cols = [per_vehicle(col, self.B) for col in zip(*map(self._row, self._per), strict=True)]
+        self._kxy, self._kz, self._katt, self._kyaw = (
+            tuple(cols[k : k + 7]) for k in range(0, 28, 7)
+        )
+        self._exy, self._ezm, self._eym, self._tilt, self._w = cols[28:33]
+        self.phi_f = tuple(cols[33:37])
+
+    def gains_of(self, j) -> ASMCGains:
+        """Gains of vehicle ``j`` (None: scalar backend)."""
+        return self._per[0 if j is None else j]
+
+    def set_gains(self, j, gains: ASMCGains) -> None:
+        """New gains for vehicle ``j`` from the next compute() on; its state is kept.
+
+        CHOICE: the adaptive gains keep their current value, clipped to the new
+        ``[xi_0, xi_max]`` of their channel; the command filter keeps its state.
+        """
+        for c in (gains.xy, gains.z, gains.att, gains.yaw):
+            if not (c.lam > 0 and c.phi > 0 and 0 <= c.xi0 <= c.xi_max):
+                raise ValueError(f"ASMC channel needs lam > 0, phi > 0, 0 <= xi0 <= xi_max: {c}")
+        check_finite(gains)
+        if j is None:
+            self._per = [gains]
+            self.gains = gains
+        else:
+            self._per = list(self._per)
+            self._per[j] = gains
+        self._load()
         for name, ch in self._XI:
-            set_component(self, name, j, getattr(self.gains, ch).xi0)
+            c = getattr(gains, ch)
+            v = getattr(self, name)
+            v = float(v if j is None else v[j])
+            set_component(self, name, j, min(max(v, c.xi0), c.xi_max))
+
+    def reset(self, j) -> None:
+        g = self.gains if isinstance(j, slice) else self.gains_of(j)
+        for name, ch in self._XI:
+            set_component(self, name, j, getattr(g, ch).xi0)
         for name in self._FILT:
             set_component(self, name, j, 0.0)
 
     def _filter(self, f, df, cmd):
         """Critically damped command filter: returns (value, rate, acceleration)."""
         m00, m01, m10, m11 = self.phi_f
-        w = self.gains.filter_omega
+        w = self._w
         e = f - cmd
         e, df = m00 * e + m01 * df, m10 * e + m11 * df
         return cmd + e, df, -2.0 * w * df - w * w * e
 
     def compute(self, s, ref):
-        B, g, p, h = self.B, self.gains, self.p, self.dt
+        B, p, h = self.B, self.p, self.dt
         tanh, clip, fabs = B.tanh, B.clip, B.fabs
         x, y, z, vx, vy, vz, ph, th, ps, dph, dth, dps = s
         xd, yd, zd, vxd, vyd, vzd, axd, ayd, azd, psd, dpsd = ref
         live = 1.0 - self.hold
-        exy, ezm, eym = g.max_error_xy, g.max_error_z, g.max_error_yaw
+        exy, ezm, eym = self._exy, self._ezm, self._eym
         # xi <- clip(xi + h (gamma |s| - sigma (xi - xi0)), xi0, xi_max), per channel below
-        lam, xi0, gam, sig, mu, iphi, xim = self._k["xy"]
+        lam, xi0, gam, sig, mu, iphi, xim = self._kxy
         ex, dex = clip(x - xd, -exy, exy), vx - vxd
         sx = dex + lam * ex
         self.xi_x = xi = clip(
@@ -129,7 +180,7 @@ class ASMC:
         )
         ay = ayd - lam * dey - xi * ey - mu * tanh(sy * iphi)
         # z: thrust
-        lam, xi0, gam, sig, mu, iphi, xim = self._k["z"]
+        lam, xi0, gam, sig, mu, iphi, xim = self._kz
         ez, dez = clip(z - zd, -ezm, ezm), vz - vzd
         sz = dez + lam * ez
         self.xi_z = xi = clip(
@@ -140,11 +191,11 @@ class ASMC:
         tilt = B.maximum(B.cos(ph) * B.cos(th), 0.5)
         u1 = B.maximum(p.m * (azc + p.g) / tilt - rob, 0.0)
         # tilt set-points through the command filter
-        phc, thc, _ = tilt_from_accel(ax, ay, azc - rob / p.m, ps, p.g, g.max_tilt, B)
+        phc, thc, _ = tilt_from_accel(ax, ay, azc - rob / p.m, ps, p.g, self._tilt, B)
         self.fp, self.fdp, ddp = self._filter(self.fp, self.fdp, phc)
         self.ft, self.fdt, ddt = self._filter(self.ft, self.fdt, thc)
         # attitude
-        lam, xi0, gam, sig, mu, iphi, xim = self._k["att"]
+        lam, xi0, gam, sig, mu, iphi, xim = self._katt
         e, de = ph - self.fp, dph - self.fdp
         sp = de + lam * e
         self.xi_p = xi = clip(
@@ -157,7 +208,7 @@ class ASMC:
             self.xi_t + h * (live * gam * fabs(st) - sig * (self.xi_t - xi0)), xi0, xim
         )
         u3 = self._iyl * (ddt - lam * de - xi * e) - mu * tanh(st * iphi)
-        lam, xi0, gam, sig, mu, iphi, xim = self._k["yaw"]
+        lam, xi0, gam, sig, mu, iphi, xim = self._kyaw
         e, de = clip(wrap_pi(ps - psd), -eym, eym), dps - dpsd
         sps = de + lam * e
         self.xi_s = xi = clip(

@@ -13,11 +13,17 @@ Interface (duck-typed, see :class:`Controller`):
   ``(x_d, y_d, z_d, vx_d, vy_d, vz_d, ax_d, ay_d, az_d, psi_d, dpsi_d)``, ENU, SI. Called once
   per physics step (dt), it also advances the controller's internal state by dt.
 * ``reset(j)``: forget the internal state of vehicle ``j`` (index, or None for scalar).
+* ``gains_type``, ``gains_of(j)``, ``set_gains(j, gains)``: the gains dataclass, the gains of
+  vehicle ``j``, and new gains for vehicle ``j`` only, used from the next ``compute`` on
+  without resetting its state. Per-vehicle gains are kept as plain floats while all vehicles
+  of a group agree and as (n,) arrays once they differ, so ``compute`` does the same
+  arithmetic either way (no per-step lookups or branches).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import fields, is_dataclass
 from typing import Protocol
 
 REF_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "psi", "dpsi")
@@ -29,6 +35,10 @@ class Controller(Protocol):
     def compute(self, s, ref): ...
 
     def reset(self, j) -> None: ...
+
+    def gains_of(self, j): ...
+
+    def set_gains(self, j, gains) -> None: ...
 
 
 def set_component(obj, name: str, j, value) -> None:
@@ -46,6 +56,28 @@ def zeros(n: int, backend):
     import numpy as np
 
     return np.zeros(n)
+
+
+def per_vehicle(values, backend):
+    """One gain value over the vehicles of a group: a float when they all agree (always with the
+    scalar backend), else an (n,) array."""
+    values = [float(v) for v in values]
+    first = values[0]
+    if backend.name == "scalar" or all(v == first for v in values):
+        return first
+    import numpy as np
+
+    return np.array(values)
+
+
+def check_finite(gains) -> None:
+    """Raise ValueError if a number of ``gains`` (nested dataclasses included) is not finite."""
+    for f in fields(gains):
+        v = getattr(gains, f.name)
+        if is_dataclass(v):
+            check_finite(v)
+        elif not math.isfinite(v):
+            raise ValueError(f"gain {f.name} must be finite, got {v!r}")
 
 
 def critically_damped(omega: float, h: float) -> tuple[float, float, float, float]:

@@ -176,6 +176,33 @@ class Fleet:
         if not enabled:
             g.ctrl.reset(j)
 
+    def set_gains(self, i: int, gains) -> None:
+        """Give vehicle ``i`` new controller gains from the next step on; the others keep theirs.
+
+        ``gains`` must be an :class:`ASMCGains` for an ASMC vehicle, a :class:`PIDGains` for a
+        PID one (else ValueError, as for inconsistent or non-finite gains). The vehicle's state
+        is not reset: an ASMC keeps its adaptive gains (clipped to the new channel bounds
+        ``[xi_0, xi_max]``) and its command filter, a PID its integrators (clipped to the new
+        limits). Works alike on both backends; the step itself does no extra work.
+        """
+        g, j = self._loc[i]
+        want = g.ctrl.gains_type
+        if not isinstance(gains, want):
+            raise ValueError(
+                f"vehicle {i} flies {g.ctrl.name!r}: gains must be {want.__name__}, "
+                f"got {type(gains).__name__}"
+            )
+        g.ctrl.set_gains(j, gains)
+
+    def gains(self, i: int):
+        """The gains vehicle ``i`` flies with (:class:`ASMCGains` / :class:`PIDGains`)."""
+        g, j = self._loc[i]
+        return g.ctrl.gains_of(j)
+
+    def controller(self, i: int) -> str:
+        """Name of vehicle ``i``'s controller ("asmc" or "pid")."""
+        return self._loc[i][0].ctrl.name
+
     def recharge(self, i: int) -> None:
         """Put a full battery into vehicle ``i``."""
         g, j = self._loc[i]

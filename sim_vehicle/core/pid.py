@@ -10,10 +10,11 @@ rates of the model (equal to body rates at small tilt). Integrators are clamped
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
+from types import SimpleNamespace
 
 from .backend import wrap_pi
-from .controller import set_component, tilt_from_accel, zeros
+from .controller import check_finite, per_vehicle, set_component, tilt_from_accel, zeros
 from .params import QuadParams
 
 
@@ -45,21 +46,56 @@ class CascadedPID:
     """Cascaded PID for ``n`` vehicles on one backend (see :mod:`.controller`)."""
 
     name = "pid"
+    gains_type = PIDGains
     _STATE = ("ivx", "ivy", "ivz", "ip", "iq", "ir")
+    _FIELDS = tuple(f.name for f in fields(PIDGains))
 
     def __init__(self, n: int, params: QuadParams, backend, dt: float, gains=None):
         self.n, self.p, self.B, self.dt = n, params, backend, dt
-        self.gains = gains or PIDGains()
+        self.gains = gains or PIDGains()  # construction gains; per vehicle: gains_of(j)
+        self._per = [self.gains] * n
+        self._load()
         for name in self._STATE:
             setattr(self, name, zeros(n, backend))
         self.hold = zeros(n, backend)  # 1.0 where integrators must stay frozen (on ground)
+
+    def _load(self) -> None:
+        """Effective gains (PIDGains names): floats where all vehicles agree, else arrays."""
+        cols = zip(*map(astuple, self._per), strict=True)
+        self._k = SimpleNamespace(
+            **{name: per_vehicle(col, self.B) for name, col in zip(self._FIELDS, cols, strict=True)}
+        )
+
+    def gains_of(self, j) -> PIDGains:
+        """Gains of vehicle ``j`` (None: scalar backend)."""
+        return self._per[0 if j is None else j]
+
+    def set_gains(self, j, gains: PIDGains) -> None:
+        """New gains for vehicle ``j`` from the next compute() on; its state is kept.
+
+        CHOICE: the integrators keep their value, clipped to the new ``i_limit_vel`` /
+        ``i_limit_rate``.
+        """
+        check_finite(gains)
+        if j is None:
+            self._per = [gains]
+            self.gains = gains
+        else:
+            self._per = list(self._per)
+            self._per[j] = gains
+        self._load()
+        for name in self._STATE:
+            lim = gains.i_limit_vel if name.startswith("iv") else gains.i_limit_rate
+            v = getattr(self, name)
+            v = float(v if j is None else v[j])
+            set_component(self, name, j, min(max(v, -lim), lim))
 
     def reset(self, j) -> None:
         for name in self._STATE:
             set_component(self, name, j, 0.0)
 
     def compute(self, s, ref):
-        B, k, p, h = self.B, self.gains, self.p, self.dt
+        B, k, p, h = self.B, self._k, self.p, self.dt
         clip = B.clip
         x, y, z, vx, vy, vz, ph, th, ps, dph, dth, dps = s
         xd, yd, zd, vxd, vyd, vzd, axd, ayd, azd, psd, dpsd = ref
