@@ -5,15 +5,31 @@ pymavlink 2.4.x ships ``common.xml`` from before the mission checksum extension 
 MISSION_COUNT.opaque_id, MISSION_ACK.opaque_id and MISSION_CURRENT.mission_id / fence_id /
 rally_points_id. Extension fields are outside CRC_EXTRA and appended after the base fields, so
 adding them to the decoder's class table keeps the wire compatible both ways; a pymavlink that
-already has them is left untouched.
+already has them is left untouched. The classes are extended in a private copy of the module.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import struct
+import sys
 from typing import Any
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+def _private_dialect() -> Any:
+    """A private instance of pymavlink's ``ardupilotmega`` module. The GCS extends its message
+    classes (below); doing that to the shared module would change pymavlink for everybody in
+    the process, the emulator and the tests' independent pymavlink peers included."""
+    stock = importlib.util.find_spec("pymavlink.dialects.v20.ardupilotmega")
+    name = "pymavlink.dialects.v20._gcs_ardupilotmega"  # same package: relative imports work
+    spec = importlib.util.spec_from_file_location(name, stock.origin)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+mavlink = _private_dialect()
 
 __all__ = ["GCS_COMPONENT", "GCS_SYSTEM", "enum_name", "mavlink", "new_codec"]
 
