@@ -121,6 +121,9 @@ async def _amain(cfg: SimConfig) -> int:
     except OSError as e:
         sys.stderr.write(f"{PROG}: error: cannot write the log: {e}\n")
         return 1
+    except ValueError as e:  # a --param value the vehicle refuses (out of range, bad gains)
+        sys.stderr.write(f"{PROG}: error: {e}\n")
+        return 2
     try:
         await sim.start()
     except TransportError as e:

@@ -45,6 +45,19 @@ def test_bad_arguments_one_line_exit_2(argv, words, capsys):
     assert err.count("\n") == 1 and err.startswith("sim-vehicle: error:") and words in err
 
 
+def test_refused_start_parameter_is_one_line_exit_2():
+    """A --param value the controller refuses (lambda = 0) is reported, not a traceback."""
+    r = subprocess.run(
+        [sys.executable, "-m", "sim_vehicle", *BASE, "--param", "ASMC_XY_LAMBDA=0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("sim-vehicle: error:")
+    assert "Traceback" not in r.stderr
+
+
 def test_bad_arguments_subprocess_has_no_traceback():
     r = subprocess.run(
         [sys.executable, "-m", "sim_vehicle", "--home", "x", "--connect", "udpout:h:1"],
