@@ -24,6 +24,8 @@ API::
     fleet.on_ground(i)                            # bool
     fleet.wind_velocity(i)                        # ENU m/s
     fleet.rotor_speeds(i), fleet.reference(i), fleet.recharge(i), fleet.motors_enabled(i)
+    fleet.set_gains(i, ASMCGains(...) or PIDGains(...))   # from the next step, vehicle i only
+    fleet.gains(i), fleet.controller(i)
 
     # Algorithm 1: waypoint polyline + cruise speed -> smoothed time-parametrised reference
     tf = TrajectoryFollower(waypoints=[(x0, y0, z0), ...], speed=2.0, t0=fleet.t)
