@@ -10,6 +10,9 @@ from dataclasses import dataclass
 Point = tuple[float, float]
 
 
+XTRACK_WINDOW = 3  # legs either side of the current one
+
+
 def _project(p: Point, a: Point, b: Point) -> tuple[float, float]:
     """(t in [0, 1] along a->b, distance of p from the segment)."""
     dx, dy = b[0] - a[0], b[1] - a[1]
@@ -39,7 +42,13 @@ def progress_along(
     leg = max(1, min(leg, len(route) - 1))
     lengths = [math.dist(route[i - 1], route[i]) for i in range(1, len(route))]
     total = sum(lengths)
-    t, xtrack = _project(position, route[leg - 1], route[leg])
+    t, _ = _project(position, route[leg - 1], route[leg])
+    # Cross-track: distance to the planned path around the current leg (three legs either
+    # side): position and current item come in different messages, so near a turn one may
+    # already name a later leg while the other is still on an earlier one (more so when the
+    # vehicle is fast or simulated faster than real time).
+    lo, hi = max(1, leg - XTRACK_WINDOW), min(len(route) - 1, leg + XTRACK_WINDOW)
+    xtrack = min(_project(position, route[i - 1], route[i])[1] for i in range(lo, hi + 1))
     flown = sum(lengths[: leg - 1]) + t * lengths[leg - 1]
     remaining = total - flown
     a, b = route[leg - 1], route[leg]

@@ -62,6 +62,11 @@ def test_progress_fraction_eta_remaining_and_cross_track():
     assert p.remaining_route == [(50.0, 0.0), (100.0, 0.0), (100.0, 100.0)]
     end = progress_along(route, (100.0, 100.0), leg=2)
     assert end.fraction == pytest.approx(1.0) and end.remaining_route == [(100.0, 100.0)]
+    # the item already names leg 2 while the (older) position is still on leg 1: on the path
+    late = progress_along(route, (80.0, 1.0), leg=2)
+    assert late.cross_track_m == pytest.approx(1.0)
+    off = progress_along(route, (50.0, 30.0), leg=2)
+    assert off.cross_track_m == pytest.approx(30.0)
 
 
 def test_monitor_snapshot_and_event_subscription(run):
