@@ -28,8 +28,7 @@ if [ ! -f "$stamp" ]; then
   .venv/bin/python -m pip install -q -e ".[test]"
   # MAVProxy is an independent MAVLink peer for the emulator's tests. Its declared
   # dependencies pull in GUI stacks (wxPython, opencv, ~850 MB) that headless use never
-  # imports, so it is installed without them; pyserial is the one it needs.
-  .venv/bin/python -m pip install -q pyserial
+  # imports, so it is installed without them (pyserial, the one it needs, is ours too).
   .venv/bin/python -m pip install -q --no-deps "MAVProxy>=1.8.70"
   rm -f .venv/.installed-*
   touch "$stamp"
