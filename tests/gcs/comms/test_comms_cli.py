@@ -4,13 +4,11 @@ process sending to our udpin port), both personas."""
 from __future__ import annotations
 
 import json
-import socket
-import subprocess
-import sys
 
 import pytest
 
 from gcs.cli import main
+from tests.gcs.helpers import free_udp_port
 
 PLAN = {
     "uavs": [
@@ -19,36 +17,6 @@ PLAN = {
     ],
     "origin": {"lat": 40.4168, "lon": -3.7038, "alt": 650.0},
 }
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture
-def emulator():
-    procs = []
-
-    def start(port: int, count: int, autopilot: str, sysid_start: int = 1):
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "sim_vehicle", "--count", str(count), "--autopilot", autopilot,
-             "--sysid-start", str(sysid_start), "--home", "40.4168,-3.7038,650",
-             "--connect", f"udpout:127.0.0.1:{port}"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        )  # fmt: skip
-        procs.append(proc)
-        return proc
-
-    yield start
-    for proc in procs:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])

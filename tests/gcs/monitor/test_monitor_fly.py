@@ -4,9 +4,6 @@ uploads, verifies, flies and completes; and flight operations by name."""
 from __future__ import annotations
 
 import json
-import socket
-import subprocess
-import sys
 
 import pytest
 
@@ -14,6 +11,7 @@ from gcs.cli import main
 from gcs.comms import Network
 from gcs.errors import PlanningError, ProtocolError
 from gcs.monitor import Monitor, ops
+from tests.gcs.helpers import free_udp_port
 
 SCENARIO = {
     "lane_width": 5.0,
@@ -26,41 +24,12 @@ SCENARIO = {
 }
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture
-def emulator():
-    procs = []
-
-    def start(port: int, count: int, autopilot: str, sysid_start: int, speedup: float = 20.0):
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "sim_vehicle", "--count", str(count), "--autopilot", autopilot,
-             "--sysid-start", str(sysid_start), "--home", "40.4168,-3.7038,0",
-             "--speedup", str(speedup), "--connect", f"udpout:127.0.0.1:{port}"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
-        procs.append(proc)
-
-    yield start
-    for proc in procs:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def test_gcs_fly_five_vehicles_both_personas(tmp_path, capsys, emulator):
     scenario = tmp_path / "scenario.json"
     scenario.write_text(json.dumps(SCENARIO))
     port = free_udp_port()
-    emulator(port, 3, "ardupilot", 1)
-    emulator(port, 2, "px4", 4)
+    emulator(port, 3, "ardupilot", 1, speedup=20.0, home_alt=0)
+    emulator(port, 2, "px4", 4, speedup=20.0, home_alt=0)
     code = main(["fly", str(scenario), "--link", f"udpin:127.0.0.1:{port}", "--timeout", "90",
                  "--no-progress", "--find-timeout", "20"])  # fmt: skip
     summary = json.loads(capsys.readouterr().out)
@@ -79,7 +48,7 @@ def test_flight_operations_by_name(run, emulator):
         port = free_udp_port()
         async with Network() as net:
             await net.add_link(f"udpin:127.0.0.1:{port}")
-            emulator(port, 1, "px4", 9, speedup=10.0)
+            emulator(port, 1, "px4", 9, speedup=10.0, home_alt=0)
             monitor = Monitor(net)
             [v] = await net.wait_vehicles(1, timeout=20)
             await ops.set_mode(v, "POSCTL")
@@ -104,7 +73,7 @@ def test_arm_refusal_names_prearm_reason(run, emulator):
         port = free_udp_port()
         async with Network() as net:
             await net.add_link(f"udpin:127.0.0.1:{port}")
-            emulator(port, 1, "ardupilot", 3)
+            emulator(port, 1, "ardupilot", 3, speedup=20.0, home_alt=0)
             [v] = await net.wait_vehicles(1, timeout=20)
             await ops.set_mode(v, "LAND")
             with pytest.raises(ProtocolError) as info:
