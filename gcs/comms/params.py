@@ -1,4 +1,4 @@
-"""PARAM microservice, ground side, sans-IO: read one parameter by name, set one.
+"""PARAM microservice, ground side, sans-IO: the whole list, one parameter by name, a set.
 
 Values travel in a float field. ArduPilot casts integers to float; PX4 (and MAVSDK's
 ParamServer) copy integer bytes into the float ("bytewise"). :func:`encode` / :func:`decode`
@@ -165,3 +165,71 @@ class ParamSet(_Param):
                 VehicleTimeout(f"vehicle {self.target_system}: no echo for {self.name} set")
             )
         return self._send(now)
+
+
+class ParamList(Machine):
+    """PARAM_REQUEST_LIST -> every PARAM_VALUE, by index. Indexes still missing when the
+    stream stalls are asked again one by one (PARAM_REQUEST_READ with the index, a batch per
+    timeout), so a lossy link ends complete or in VehicleTimeout naming how many arrived.
+    ``result`` is ``{name: ParamValue}`` in index order."""
+
+    accepts = frozenset({"PARAM_VALUE"})
+    BATCH = 16  # indexes re-requested per timeout
+
+    def __init__(
+        self,
+        target_system: int,
+        target_component: int = 1,
+        *,
+        bytewise: bool = False,
+        gcs_system: int = GCS_SYSTEM,
+        timeout: float = PARAM_TIMEOUT_S,
+        retries: int = PARAM_RETRIES,
+    ):
+        super().__init__()
+        self.target_system, self.target_component = target_system, target_component
+        self.bytewise, self.gcs_system = bytewise, gcs_system
+        self.wait, self.retries = timeout, retries
+        self.count: int | None = None
+        self.values: dict[int, ParamValue] = {}
+        self.stalls = 0
+
+    def start(self, now: float) -> list[Any]:
+        self.deadline = now + self.wait
+        return [
+            mavlink.MAVLink_param_request_list_message(self.target_system, self.target_component)
+        ]
+
+    def handle(self, msg: Any, now: float) -> list[Any]:
+        if self.done or msg.get_srcSystem() != self.target_system:
+            return []
+        count, index = msg.param_count, msg.param_index
+        if not 0 <= index < count:  # an unsolicited echo (index 65535): not part of the list
+            return []
+        self.count = count
+        if index not in self.values:
+            value = decode(msg.param_value, msg.param_type, self.bytewise)
+            self.values[index] = ParamValue(msg.param_id, value, msg.param_type, index, count)
+            self.stalls = 0
+            self.deadline = now + self.wait
+        if len(self.values) >= count:
+            return self._finish({self.values[i].name: self.values[i] for i in sorted(self.values)})
+        return []
+
+    def timeout(self, now: float) -> list[Any]:
+        self.stalls += 1
+        if self.stalls > self.retries:
+            have = f"{len(self.values)} of {self.count}" if self.count else "none"
+            return self._fail(
+                VehicleTimeout(f"vehicle {self.target_system}: parameter list incomplete ({have})")
+            )
+        self.deadline = now + self.wait
+        if self.count is None:
+            return self.start(now)
+        missing = [i for i in range(self.count) if i not in self.values][: self.BATCH]
+        return [
+            mavlink.MAVLink_param_request_read_message(
+                self.target_system, self.target_component, b"", i
+            )
+            for i in missing
+        ]

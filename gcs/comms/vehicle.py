@@ -22,7 +22,7 @@ from gcs.comms.mission import (
     Timing,
     mission_type_name,
 )
-from gcs.comms.params import REAL32, ParamRead, ParamSet, ParamValue
+from gcs.comms.params import REAL32, ParamList, ParamRead, ParamSet, ParamValue
 from gcs.errors import ProtocolError, VehicleTimeout
 
 if TYPE_CHECKING:
@@ -191,6 +191,11 @@ class Vehicle:
         m = ParamRead(
             name, *self._ids(), bytewise=self.flavour == PX4, gcs_system=self.network.system
         )
+        return await self.run(m)
+
+    async def get_params(self) -> dict[str, ParamValue]:
+        """The whole parameter table (PARAM_REQUEST_LIST, missing indexes re-read)."""
+        m = ParamList(*self._ids(), bytewise=self.flavour == PX4, gcs_system=self.network.system)
         return await self.run(m)
 
     async def set_param(self, name: str, value: float, param_type: int = REAL32) -> ParamValue:
