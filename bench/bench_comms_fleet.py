@@ -1,7 +1,10 @@
 """Fleet scale: N emulated vehicles (sim-vehicle, a separate process) on one udpin link,
 each asked for GLOBAL_POSITION_INT at 5 Hz (plus the default telemetry set). Reports, per N,
 the GCS's CPU time per received message, messages per second, loss from sequence gaps, and
-the share of one core the GCS used (its process CPU time over wall time).
+the share of one core the GCS used (its process CPU time over wall time), and the state
+latency: for every GLOBAL_POSITION_INT, its arrival in the GCS's state minus its stamp
+(time_boot_ms), less the smallest such difference seen for that vehicle (the clocks' offset),
+i.e. how much later than at best a position reached the state (p50 / p95 / max, ms).
 
     .venv/bin/python bench/bench_comms_fleet.py [--counts 10,50,100,250] [--seconds 10]
 """
@@ -31,6 +34,15 @@ async def measure(count: int, seconds: float, warmup: float) -> dict:
     async with Network() as net:
         link = await net.add_link(f"udpin:127.0.0.1:{port}")
         monitor = Monitor(net)
+        offsets: dict[int, list[float]] = {}
+
+        def stamp(_link, msg) -> None:  # runs after the monitor has folded msg into its state
+            if msg.get_type() == "GLOBAL_POSITION_INT":
+                offsets.setdefault(msg.get_srcSystem(), []).append(
+                    time.monotonic() - msg.time_boot_ms / 1000.0
+                )
+
+        net.message_listeners.append(stamp)
         proc = subprocess.Popen(
             [sys.executable, "-m", "sim_vehicle", "--count", str(count), "--home",
              "40.4168,-3.7038,0", "--connect", f"udpout:127.0.0.1:{port}"],
@@ -46,6 +58,7 @@ async def measure(count: int, seconds: float, warmup: float) -> dict:
                 return rx, lost
 
             rx0, lost0 = totals()
+            offsets.clear()
             cpu0, t0 = time.process_time(), time.monotonic()
             await asyncio.sleep(seconds)
             cpu, wall = time.process_time() - cpu0, time.monotonic() - t0
@@ -57,11 +70,19 @@ async def measure(count: int, seconds: float, warmup: float) -> dict:
             proc.wait(timeout=20)
             await monitor.close()
     per_msg = round(1e6 * cpu / rx, 1) if rx else None
+    excess = sorted(d - min(ds) for ds in offsets.values() for d in ds)
+
+    def pct(q: float) -> float | None:
+        return (
+            round(1e3 * excess[min(len(excess) - 1, int(q * len(excess)))], 1) if excess else None
+        )
+
     loss = round(lost / (rx + lost), 4) if rx else None
     return {
         "vehicles": count, "found": len(net.vehicles), "with_position": positions,
         "msgs_per_s": round(rx / wall, 1), "cpu_us_per_msg": per_msg,
         "gcs_core_share": round(cpu / wall, 3), "loss": loss,
+        "latency_ms_p50": pct(0.5), "latency_ms_p95": pct(0.95), "latency_ms_max": pct(1.0),
     }  # fmt: skip
 
 
