@@ -21,7 +21,10 @@ COMMAND_MODULES = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="gcs", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="gcs",
+        description="Ground station for multi-UAV PV plant inspection: plan, upload, fly, monitor.",
+    )
     parser.add_argument("--version", action="version", version=f"gcs {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
