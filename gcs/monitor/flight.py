@@ -104,6 +104,32 @@ async def fly(
         f.status, f.started = "flying", time.monotonic()
 
     await asyncio.gather(*[prepare(f) for f in flights])
+
+    # Progress, distance and cross-track follow every position report (folded in after the
+    # monitor's state): sampling on a timer misses corners at speed (or at speed-up).
+    def follower(f: Flight) -> Callable[[Any], None]:
+        def listen(msg: Any) -> None:
+            if f.status == "flying" and msg.get_type() == "GLOBAL_POSITION_INT":
+                track(f, monitor, frame, cross_track_limit)
+
+        return listen
+
+    listeners = [(f, follower(f)) for f in flights]
+    for f, listen in listeners:
+        f.vehicle.listeners.append(listen)
+    try:
+        return await _follow(monitor, flights, timeout, on_progress)
+    finally:
+        for f, listen in listeners:
+            f.vehicle.listeners.remove(listen)
+
+
+async def _follow(
+    monitor: Monitor,
+    flights: list[Flight],
+    timeout: float,
+    on_progress: Callable[[list[Flight]], None] | None,
+) -> bool:
     deadline = time.monotonic() + timeout
     while any(f.status == "flying" for f in flights):
         await asyncio.sleep(0.2)
@@ -111,7 +137,6 @@ async def fly(
         for f in flights:
             if f.status != "flying":
                 continue
-            track(f, monitor, frame, cross_track_limit)
             state = monitor.states.get(f.vehicle.system)
             if state is not None and state.mission_state == "COMPLETE":
                 f.status, f.ended, f.fraction = "complete", now, 1.0
