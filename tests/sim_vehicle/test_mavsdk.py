@@ -72,10 +72,21 @@ async def fly(persona: str, port: int) -> dict:
                 break
         await action.arm()
         await mission.start_mission()
-        async for p in mission.subscribe_mission_progress():
-            seen["progress"].append((p.current, p.total))
-            if await mission.is_mission_finished():
+
+        # Progress is collected on the side and "finished" polled: checking it only when a
+        # progress event arrives can miss the moment MAVSDK flips it after the last event.
+        async def collect():
+            async for p in mission.subscribe_mission_progress():
+                seen["progress"].append((p.current, p.total))
+
+        collector = asyncio.create_task(collect())
+        while not await mission.is_mission_finished():
+            await asyncio.sleep(0.2)
+        for _ in range(25):  # the last progress event may trail the finished flag
+            if seen["progress"] and seen["progress"][-1][0] == seen["progress"][-1][1]:
                 break
+            await asyncio.sleep(0.2)
+        collector.cancel()
         seen["finished"] = await mission.is_mission_finished()
         seen["in_air"] = await telemetry.in_air()
     return seen
