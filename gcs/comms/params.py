@@ -57,12 +57,13 @@ class ParamValue:
     count: int
 
 
-class _Param(Machine):
+class _ParamMachine(Machine):
+    """What every PARAM transfer knows: the target, the value encoding, the timing."""
+
     accepts = frozenset({"PARAM_VALUE"})
 
     def __init__(
         self,
-        name: str,
         target_system: int,
         target_component: int = 1,
         *,
@@ -72,12 +73,17 @@ class _Param(Machine):
         retries: int = PARAM_RETRIES,
     ):
         super().__init__()
-        if not 0 < len(name) <= 16:
-            raise ValueError(f"parameter name {name!r} must have 1..16 characters")
-        self.name = name
         self.target_system, self.target_component = target_system, target_component
         self.bytewise, self.gcs_system = bytewise, gcs_system
         self.wait, self.retries = timeout, retries
+
+
+class _Param(_ParamMachine):
+    def __init__(self, name: str, target_system: int, *args: Any, **kw: Any):
+        super().__init__(target_system, *args, **kw)
+        if not 0 < len(name) <= 16:
+            raise ValueError(f"parameter name {name!r} must have 1..16 characters")
+        self.name = name
         self.attempts = 0
 
     def _value(self, msg: Any) -> ParamValue | None:
@@ -167,29 +173,16 @@ class ParamSet(_Param):
         return self._send(now)
 
 
-class ParamList(Machine):
+class ParamList(_ParamMachine):
     """PARAM_REQUEST_LIST -> every PARAM_VALUE, by index. Indexes still missing when the
     stream stalls are asked again one by one (PARAM_REQUEST_READ with the index, a batch per
     timeout), so a lossy link ends complete or in VehicleTimeout naming how many arrived.
     ``result`` is ``{name: ParamValue}`` in index order."""
 
-    accepts = frozenset({"PARAM_VALUE"})
     BATCH = 16  # indexes re-requested per timeout
 
-    def __init__(
-        self,
-        target_system: int,
-        target_component: int = 1,
-        *,
-        bytewise: bool = False,
-        gcs_system: int = GCS_SYSTEM,
-        timeout: float = PARAM_TIMEOUT_S,
-        retries: int = PARAM_RETRIES,
-    ):
-        super().__init__()
-        self.target_system, self.target_component = target_system, target_component
-        self.bytewise, self.gcs_system = bytewise, gcs_system
-        self.wait, self.retries = timeout, retries
+    def __init__(self, target_system: int, *args: Any, **kw: Any):
+        super().__init__(target_system, *args, **kw)
         self.count: int | None = None
         self.values: dict[int, ParamValue] = {}
         self.stalls = 0
