@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Sets up .venv if needed, then lint, format check and the whole test suite.
+# Sets up .venv if needed (and Debian's chromium for the dashboard tests), then lint, format
+# check and the whole test suite.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/bootstrap.sh
+bash scripts/chromium.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 exec .venv/bin/python -m pytest "$@"
