@@ -7,6 +7,7 @@ giving up with :class:`VehicleTimeout`. A retry resends the last message; progre
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -120,9 +121,11 @@ class MissionUpload(_Transfer):
         target_system: int,
         *args: Any,
         restarts: int = 3,
+        on_progress: Callable[[int, int], None] | None = None,
         **kw: Any,
     ):
         super().__init__(target_system, *args, **kw)
+        self.on_progress = on_progress  # (items sent at least once, total), on each new item
         self.items = list(items)  # seq and mission_type are set on the wire, see handle
         self.what = f"{mission_type_name(self.mission_type)} upload"
         self.sent: set[int] = set()
@@ -178,7 +181,10 @@ class MissionUpload(_Transfer):
         item = self.items[msg.seq]
         self.state = "items"
         self._heard = now
-        self.sent.add(msg.seq)
+        if msg.seq not in self.sent:
+            self.sent.add(msg.seq)
+            if self.on_progress is not None:
+                self.on_progress(len(self.sent), len(self.items))
         self._sent_now.add(msg.seq)
         self._end_tries = 0
         if kind == "MISSION_REQUEST_INT":

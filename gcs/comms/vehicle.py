@@ -116,15 +116,21 @@ class Vehicle:
         return self.system, self.component
 
     async def upload_mission(
-        self, items: list[MissionItem], mission_type: int = MISSION, verify: bool = False
+        self,
+        items: list[MissionItem],
+        mission_type: int = MISSION,
+        verify: bool = False,
+        on_progress: Callable[[int, int], None] | None = None,
     ) -> UploadReport:
         """Upload (and with ``verify``, download and compare). A failed verify raises
-        ProtocolError naming the first differences; the report lists all of them."""
+        ProtocolError naming the first differences; the report lists all of them.
+        ``on_progress(sent, total)`` is called each time one more item has been sent."""
         async with self._mission_lock:
             t0 = time.monotonic()
             m = MissionUpload(
-                items, *self._ids(), mission_type, self.network.system, timing=self.timing
-            )
+                items, *self._ids(), mission_type, self.network.system, timing=self.timing,
+                on_progress=on_progress,
+            )  # fmt: skip
             try:
                 res = await self.run(m)
             except ProtocolError as exc:
