@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "gcs.commands.plan",
     "gcs.commands.bench",
     "gcs.commands.comms",
+    "gcs.commands.up",
 ]
 
 

@@ -1,0 +1,248 @@
+"""``gcs up``: the whole system on one machine, the way an operator would run it.
+
+Starts the service (``gcs serve``), an emulated fleet (``sim-vehicle``) standing at the plant,
+submits a mission over one of the bundled real plants through the REST API, uploads and starts
+it, prints the dashboard URL with its token, and follows the mission until it completes. With
+``--exit-when-complete`` it stops everything then (the tests and CI use that); otherwise it
+keeps serving until Ctrl-C, so the dashboard stays up.
+
+Everything goes through the public interfaces: child processes for the service and the fleet,
+HTTP for the mission. The children are stopped on every way out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from gcs.errors import GCSError, LinkError, PlanningError
+from gcs.geo import LocalFrame
+from gcs.scenario_io import plant_scenario
+
+READY = "GCS ready:"
+
+
+def _free_port(kind: int) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+class _Children:
+    """The service and the fleet; stopped (TERM, then KILL) on exit."""
+
+    def __init__(self) -> None:
+        self.procs: list[tuple[str, subprocess.Popen]] = []
+
+    def start(self, name: str, cmd: list[str], **kw: Any) -> subprocess.Popen:
+        proc = subprocess.Popen(cmd, **kw)
+        self.procs.append((name, proc))
+        return proc
+
+    def check(self) -> None:
+        for name, proc in self.procs:
+            if proc.poll() is not None:
+                raise LinkError(f"the {name} stopped (exit code {proc.returncode})")
+
+    def stop(self) -> None:
+        for _, proc in reversed(self.procs):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for _, proc in reversed(self.procs):
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def _wait_ready(proc: subprocess.Popen, timeout: float) -> str:
+    """The service's ``GCS ready: URL`` line (its other output goes on to our stderr)."""
+    found: list[str] = []
+    event = threading.Event()
+
+    def pump() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if READY in line and not found:
+                found.append(line.split(READY, 1)[1].strip())
+                event.set()
+            else:
+                sys.stderr.write(line)
+        event.set()
+
+    threading.Thread(target=pump, daemon=True).start()
+    if not event.wait(timeout) or not found:
+        raise LinkError(f"the service did not report ready within {timeout:g} s")
+    return found[0]
+
+
+def _call(client: httpx.Client, method: str, path: str, **kw: Any) -> Any:
+    try:
+        r = client.request(method, path, **kw)
+    except httpx.HTTPError as exc:
+        raise LinkError(f"{method} {path}: {exc}") from exc
+    if r.status_code >= 400:
+        try:
+            detail = r.json().get("detail", r.text)
+        except ValueError:
+            detail = r.text
+        raise GCSError(f"{method} {path}: HTTP {r.status_code}: {detail}")
+    return r.json() if r.content else None
+
+
+def _wait(what: str, timeout: float, probe: Any, children: _Children) -> Any:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        children.check()
+        got = probe()
+        if got:
+            return got
+        time.sleep(0.25)
+    raise LinkError(f"{what} not within {timeout:g} s")
+
+
+def _fleet_home(plant: str, uavs: int, lane_width: float) -> tuple[float, float]:
+    """Where the first UAV stands in the plant's scenario (the fleet lines up east of it)."""
+    sc = plant_scenario(plant, n_uavs=uavs, lane_width=lane_width)
+    assert sc.origin is not None
+    lon, lat = LocalFrame(sc.origin).to_wgs84(*sc.uavs[0].start)
+    return float(lat), float(lon)
+
+
+def _up(args: argparse.Namespace) -> int:
+    if args.uavs < 1 or args.uavs > 20:
+        raise PlanningError("--uavs must be 1..20", "--uavs")
+    port = args.port
+    if not _port_free(port):
+        port = _free_port(socket.SOCK_STREAM)
+        print(f"port {args.port} is in use; the service takes {port}", file=sys.stderr)
+    mav_port = _free_port(socket.SOCK_DGRAM)
+    token = args.token or os.environ.get("GCS_TOKEN") or secrets.token_urlsafe(24)
+    lat, lon = _fleet_home(args.plant, args.uavs, args.lane_width)
+    data_dir = Path(args.data_dir)
+    children = _Children()
+    try:
+        serve = children.start(
+            "service",
+            [sys.executable, "-m", "gcs", "serve", "--host", "127.0.0.1", "--port", str(port),
+             "--link", f"udpin:127.0.0.1:{mav_port}", "--data-dir", str(data_dir),
+             "--token", token],
+            stdout=subprocess.PIPE, text=True, bufsize=1,
+        )  # fmt: skip
+        url = _wait_ready(serve, 90.0)
+        base = f"http://127.0.0.1:{port}"
+        children.start(
+            "fleet",
+            [sys.executable, "-m", "sim_vehicle", "--count", str(args.uavs),
+             "--home", f"{lat:.7f},{lon:.7f},0", "--spacing", "2",
+             "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", f"{args.speedup:g}",
+             "--wind", args.wind, "--seed", "1"],
+            stdout=subprocess.DEVNULL,
+        )  # fmt: skip
+        headers = {"Authorization": f"Bearer {token}"}
+        with httpx.Client(base_url=base, headers=headers, timeout=120.0) as client:
+            _wait(
+                f"{args.uavs} vehicles on the link", 60.0,
+                lambda: len(_call(client, "GET", "/api/vehicles")) >= args.uavs, children,
+            )  # fmt: skip
+            body = {
+                "name": f"demo: {args.plant}",
+                "plant": args.plant,
+                "uavs": args.uavs,
+                "options": {"pattern": args.pattern, "assigner": "exact",
+                            "lane_width": args.lane_width, "altitude": args.altitude,
+                            "speed": args.speed},
+            }  # fmt: skip
+            mission = _call(client, "POST", "/api/missions", json=body)
+            mid = mission["id"]
+            plan = mission["plan"]
+            print(
+                f"mission {mid} planned: {len(plan['order'])} regions, C = {plan['cost']:.0f} m, "
+                f"CV = {plan['cv']:.2f} %, lower bound {plan['lower_bound']:.0f} m"
+            )
+            _call(client, "POST", f"/api/missions/{mid}/upload", json={})
+
+            def uploaded() -> bool:
+                status = _call(client, "GET", f"/api/missions/{mid}")["status"]
+                if status == "failed":
+                    ups = _call(client, "GET", f"/api/missions/{mid}/uploads")
+                    raise LinkError(f"upload failed: {ups}")
+                return status == "uploaded"
+
+            _wait("the upload", 120.0, uploaded, children)
+            print(f"mission {mid} uploaded to {args.uavs} vehicles")
+            _call(client, "POST", f"/api/missions/{mid}/start")
+            print(f"mission {mid} started\nDashboard: {url}", flush=True)
+            status = _follow(client, mid, args.timeout, children)
+        if status != "completed":
+            raise LinkError(f"mission {mid} ended {status}")
+        print(f"mission {mid} completed", flush=True)
+        if not args.exit_when_complete:
+            print(f"Dashboard: {url}  (Ctrl-C to stop)", flush=True)
+            while True:
+                children.check()
+                time.sleep(1.0)
+    finally:
+        children.stop()
+    return 0
+
+
+def _follow(client: httpx.Client, mid: int, timeout: float, children: _Children) -> str:
+    end = time.monotonic() + timeout
+    last = -1.0
+    while time.monotonic() < end:
+        children.check()
+        m = _call(client, "GET", f"/api/missions/{mid}")
+        if m["status"] not in ("flying", "paused", "uploaded"):
+            return str(m["status"])
+        progress = float(m.get("progress") or 0.0)
+        if progress - last >= 0.1:
+            print(f"mission {mid}: {m['status']} {100 * progress:.0f} %", flush=True)
+            last = progress
+        time.sleep(0.5)
+    raise LinkError(f"mission {mid} not complete after {timeout:g} s")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "up",
+        help="run it all: service + emulated fleet + a demo mission; prints the dashboard URL",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--plant", default="Binsted", help="bundled plant (name or index)")
+    p.add_argument("--uavs", type=int, default=3, help="emulated vehicles (default 3)")
+    p.add_argument("--pattern", choices=("spiral", "boustrophedon"), default="spiral")
+    p.add_argument("--lane-width", type=float, default=10.0, help="m (default 10)")
+    p.add_argument("--altitude", type=float, default=20.0, help="m above home (default 20)")
+    p.add_argument("--speed", type=float, default=8.0, help="m/s (default 8)")
+    p.add_argument("--speedup", type=float, default=20.0, help="emulator speed-up (default 20)")
+    p.add_argument("--wind", default="light", help="emulator wind (default light)")
+    p.add_argument("--port", type=int, default=8000, help="HTTP port (a free one if taken)")
+    p.add_argument("--data-dir", default="gcs_data", help="the service's data dir")
+    p.add_argument("--token", help="API token (default: $GCS_TOKEN or a new one)")
+    p.add_argument("--timeout", type=float, default=900.0, help="s for the mission to complete")
+    p.add_argument(
+        "--exit-when-complete", action="store_true", help="stop everything once it completed"
+    )
+    p.set_defaults(func=_up)
