@@ -1,0 +1,1 @@
+"""Schema revisions of the store, oldest first: ``NNNN_what.py`` with ``revision = "NNNN"``."""
