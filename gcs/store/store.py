@@ -12,35 +12,28 @@ missing mission for a write raises :class:`gcs.errors.NotFoundError`; a database
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from sqlalchemy import delete, func, select
-from sqlalchemy.exc import IntegrityError, SQLAlchemyError, StatementError
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session
 
-from gcs.errors import GCSError, NotFoundError, StoreError
-from gcs.store import engine as engine_mod
+from gcs.store.base import DB_FILE
 from gcs.store.models import (
     ACTIVE_STATUSES,
     ASSIGNMENT_STATES,
-    CAPTURE_STATES,
     MISSION_STATUSES,
     WRITABLE,
     Assignment,
-    Capture,
     Event,
-    Finding,
     Mission,
     Plan,
     Vehicle,
     utcnow,
 )
+from gcs.store.payload import PayloadRecords
 from gcs.store.rows import check_choice, check_fields, parse_time, to_dict
 
-T = TypeVar("T")
-DB_FILE = "gcs.sqlite"
+__all__ = ["DB_FILE", "Store", "default_progress"]
 
 
 def default_progress() -> dict[str, Any]:
@@ -48,77 +41,8 @@ def default_progress() -> dict[str, Any]:
     return {"fraction": 0.0, "distance_m": 0.0, "cross_track_m": None, "status": None}
 
 
-class Store:
-    """The store on the database at ``url`` (any SQLAlchemy URL; migrated to head at open)."""
-
-    def __init__(self, url: str, *, busy_timeout_ms: int = engine_mod.DEFAULT_BUSY_TIMEOUT_MS):
-        self.engine = engine_mod.make_engine(url, busy_timeout_ms)
-        try:
-            self._revision = engine_mod.migrate(self.engine)
-        except BaseException:
-            self.engine.dispose()
-            raise
-        self._sessions = sessionmaker(self.engine, expire_on_commit=False)
-
-    @classmethod
-    def open(cls, data_dir: str | Path, **kwargs: Any) -> Store:
-        """The SQLite store ``data_dir/gcs.sqlite``; creates ``data_dir`` when missing."""
-        path = Path(data_dir).expanduser().resolve()
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise StoreError(f"cannot create data directory {path}: {exc.strerror}") from None
-        return cls(f"sqlite:///{path / DB_FILE}", **kwargs)
-
-    @property
-    def url(self) -> str:
-        return self.engine.url.render_as_string(hide_password=True)
-
-    def close(self) -> None:
-        """Close the pooled connections (the Store must not be used afterwards)."""
-        self.engine.dispose()
-
-    def __enter__(self) -> Store:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self.close()
-
-    # -- transactions ----------------------------------------------------------------------
-
-    def _run(self, fn: Callable[[Session], T], write: bool = False, retry: bool = False) -> T:
-        """``fn(session)`` in one transaction (``BEGIN IMMEDIATE`` on SQLite when ``write``).
-
-        ``retry``: run once more after a unique-key clash (two upserts of the same key at once
-        on PostgreSQL; SQLite writers are serialised and never clash).
-        """
-        for attempt in (0, 1):
-            try:
-                with self._sessions.begin() as session:
-                    if write:
-                        session.connection(execution_options={"sqlite_immediate": True})
-                    return fn(session)
-            except (GCSError, ValueError):
-                raise
-            except IntegrityError as exc:
-                if retry and attempt == 0:
-                    continue
-                raise StoreError(f"database constraint failed: {exc.orig}") from None
-            except StatementError as exc:
-                if isinstance(exc.orig, TypeError | ValueError):
-                    msg = f"value cannot be stored (not JSON-able?): {exc.orig}"
-                    raise ValueError(msg) from None
-                raise StoreError(f"database error: {exc.orig}") from None
-            except SQLAlchemyError as exc:
-                raise StoreError(f"database error: {getattr(exc, 'orig', None) or exc}") from None
-        raise AssertionError("unreachable")
-
-    @staticmethod
-    def _mission(session: Session, mission_id: int) -> Mission:
-        mission = session.get(Mission, mission_id)
-        if mission is None:
-            raise NotFoundError(f"mission {mission_id} not found")
-        return mission
+class Store(PayloadRecords):
+    """The store: ``Store(url)`` or ``Store.open(data_dir)``; see the module docstring."""
 
     # -- missions --------------------------------------------------------------------------
 
@@ -361,96 +285,3 @@ class Store:
     def last_event_id(self) -> int:
         """The id of the newest event (0 when there is none): ``since`` for "from now on"."""
         return self._run(lambda s: s.scalar(select(func.max(Event.id))) or 0)
-
-    # -- captures --------------------------------------------------------------------------
-
-    def upsert_capture(
-        self, mission_id: int, system: int, image_index: int, **fields: Any
-    ) -> dict[str, Any]:
-        """Create or update the capture (system, mission, image_index); new ones start
-        ``reported``. ``fields``: uav, time_boot_ms, time_utc (µs), lat, lon (deg), alt (m AMSL),
-        relative_alt (m), q, file_url, file_path, region, mission_item, state, error,
-        footprint, analysis."""
-        check_fields("captures", fields, WRITABLE["captures"])
-        if "state" in fields:
-            check_choice("state", fields["state"], CAPTURE_STATES)
-
-        def tx(s: Session) -> dict[str, Any]:
-            self._mission(s, mission_id)
-            row = s.scalars(
-                select(Capture).where(
-                    Capture.system == system,
-                    Capture.mission_id == mission_id,
-                    Capture.image_index == image_index,
-                )
-            ).one_or_none()
-            if row is None:
-                row = Capture(
-                    mission_id=mission_id, system=system, image_index=image_index, state="reported"
-                )
-                s.add(row)
-            for key, value in fields.items():
-                setattr(row, key, value)
-            row.updated_at = utcnow()
-            s.flush()
-            return to_dict(row)
-
-        return self._run(tx, write=True, retry=True)
-
-    def get_capture(self, capture_id: int) -> dict[str, Any] | None:
-        def tx(s: Session) -> dict[str, Any] | None:
-            row = s.get(Capture, capture_id)
-            return None if row is None else to_dict(row)
-
-        return self._run(tx)
-
-    def list_captures(self, mission_id: int, system: int | None = None) -> list[dict[str, Any]]:
-        """The captures of a mission (optionally of one vehicle) by system, then image index."""
-
-        def tx(s: Session) -> list[dict[str, Any]]:
-            query = select(Capture).where(Capture.mission_id == mission_id)
-            if system is not None:
-                query = query.where(Capture.system == system)
-            rows = s.scalars(query.order_by(Capture.system, Capture.image_index))
-            return [to_dict(c) for c in rows]
-
-        return self._run(tx)
-
-    # -- findings --------------------------------------------------------------------------
-
-    def replace_findings(
-        self, mission_id: int, findings: list[dict[str, Any]]
-    ) -> list[dict[str, Any]]:
-        """Replace all findings of a mission; each finding a dict of kind (required), lat, lon,
-        delta_t_k, area_m2, region, captures (ids), detail. The stored findings with ids."""
-        for i, finding in enumerate(findings):
-            check_fields(f"findings[{i}]", finding, WRITABLE["findings"])
-            if not finding.get("kind"):
-                raise ValueError(f"findings[{i}]: 'kind' is required")
-
-        def tx(s: Session) -> list[dict[str, Any]]:
-            self._mission(s, mission_id)
-            s.execute(delete(Finding).where(Finding.mission_id == mission_id))
-            rows = [Finding(mission_id=mission_id, **f) for f in findings]
-            s.add_all(rows)
-            s.flush()
-            return [to_dict(f) for f in rows]
-
-        return self._run(tx, write=True)
-
-    def list_findings(self, mission_id: int) -> list[dict[str, Any]]:
-        def tx(s: Session) -> list[dict[str, Any]]:
-            rows = s.scalars(
-                select(Finding).where(Finding.mission_id == mission_id).order_by(Finding.id)
-            )
-            return [to_dict(f) for f in rows]
-
-        return self._run(tx)
-
-    # -- schema ----------------------------------------------------------------------------
-
-    def schema_version(self) -> str:
-        """The database's Alembic revision (the head of this code after open: ``"0002"``)."""
-        return self._run(
-            lambda s: engine_mod.current_revision(s.connection()) or "",
-        )

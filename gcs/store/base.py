@@ -1,0 +1,103 @@
+"""Connection, transactions and schema revision of the store (the base of :class:`Store`).
+
+A Store is thread-safe: each call takes its own session from the Store's sessionmaker (SQLite
+connections are shared across threads by the pool). Every public method is one short
+transaction run by :meth:`StoreBase._run`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Self, TypeVar
+
+from sqlalchemy.exc import IntegrityError, SQLAlchemyError, StatementError
+from sqlalchemy.orm import Session, sessionmaker
+
+from gcs.errors import GCSError, NotFoundError, StoreError
+from gcs.store import engine as engine_mod
+from gcs.store.models import Mission
+
+T = TypeVar("T")
+DB_FILE = "gcs.sqlite"
+
+
+class StoreBase:
+    """The database at ``url`` (any SQLAlchemy URL), migrated to head at open."""
+
+    def __init__(self, url: str, *, busy_timeout_ms: int = engine_mod.DEFAULT_BUSY_TIMEOUT_MS):
+        self.engine = engine_mod.make_engine(url, busy_timeout_ms)
+        try:
+            self._revision = engine_mod.migrate(self.engine)
+        except BaseException:
+            self.engine.dispose()
+            raise
+        self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+
+    @classmethod
+    def open(cls, data_dir: str | Path, **kwargs: Any) -> Self:
+        """The SQLite store ``data_dir/gcs.sqlite``; creates ``data_dir`` when missing."""
+        path = Path(data_dir).expanduser().resolve()
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"cannot create data directory {path}: {exc.strerror}") from None
+        return cls(f"sqlite:///{path / DB_FILE}", **kwargs)
+
+    @property
+    def url(self) -> str:
+        return self.engine.url.render_as_string(hide_password=True)
+
+    def close(self) -> None:
+        """Close the pooled connections (the Store must not be used afterwards)."""
+        self.engine.dispose()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # -- transactions ----------------------------------------------------------------------
+
+    def _run(self, fn: Callable[[Session], T], write: bool = False, retry: bool = False) -> T:
+        """``fn(session)`` in one transaction (``BEGIN IMMEDIATE`` on SQLite when ``write``).
+
+        ``retry``: run once more after a unique-key clash (two upserts of the same key at once
+        on PostgreSQL; SQLite writers are serialised and never clash).
+        """
+        for attempt in (0, 1):
+            try:
+                with self._sessions.begin() as session:
+                    if write:
+                        session.connection(execution_options={"sqlite_immediate": True})
+                    return fn(session)
+            except (GCSError, ValueError):
+                raise
+            except IntegrityError as exc:
+                if retry and attempt == 0:
+                    continue
+                raise StoreError(f"database constraint failed: {exc.orig}") from None
+            except StatementError as exc:
+                if isinstance(exc.orig, TypeError | ValueError):
+                    msg = f"value cannot be stored (not JSON-able?): {exc.orig}"
+                    raise ValueError(msg) from None
+                raise StoreError(f"database error: {exc.orig}") from None
+            except SQLAlchemyError as exc:
+                raise StoreError(f"database error: {getattr(exc, 'orig', None) or exc}") from None
+        raise AssertionError("unreachable")
+
+    @staticmethod
+    def _mission(session: Session, mission_id: int) -> Mission:
+        mission = session.get(Mission, mission_id)
+        if mission is None:
+            raise NotFoundError(f"mission {mission_id} not found")
+        return mission
+
+    # -- schema ----------------------------------------------------------------------------
+
+    def schema_version(self) -> str:
+        """The database's Alembic revision (the head of this code after open: ``"0002"``)."""
+        return self._run(
+            lambda s: engine_mod.current_revision(s.connection()) or "",
+        )
