@@ -1,0 +1,357 @@
+"""Defect detection in one radiometric thermal image, in pixel space.
+
+Input: a kelvin array (H, W) such as :func:`load_image` returns from the camera's 16-bit grey PNG
+(value = centi-kelvin, docs/CONTRACTS.md section 4). Output: :class:`Detection` blobs, warmer
+than their local panel background.
+
+Pixel coordinates follow the camera contract: u right, v down, origin at the top-left pixel's
+corner, so the centre of pixel (row i, column j) is (u, v) = (j + 0.5, i + 0.5).
+
+The steps of :func:`detect`:
+
+1. **Panel mask.** Panels are warmer than the ground. Otsu's threshold on the histogram splits
+   the image in two classes; it is accepted when the class means differ by at least
+   ``panel_contrast_k`` and the smaller class has ``panel_min_fraction`` of the pixels. Only
+   panel pixels are ever background or detection, so ground texture cannot trigger. A unimodal
+   image is taken as all panel (``unimodal="panel"``) or all ground (``"ground"``: nothing found).
+2. **Local background, two scales.** The median of the panel pixels of each ``block`` x
+   ``block`` tile (robust to a hot spot inside it), then the median of those tile medians over a
+   ``window`` x ``window`` neighbourhood (larger than a module, so a whole hot module is an
+   outlier of its window, not its background), bilinearly interpolated back to every pixel.
+   This follows smooth irradiance drift across the image and module-to-module spread larger
+   than a window.
+3. **Threshold.** Residual ΔT = image - background on the panel, smoothed by a ``smooth_px``
+   box; robust sigma = 1.4826 x MAD of the panel residual. Seeds: ΔT > max(``seed_sigma`` sigma,
+   ``seed_min_k``); grown by hysteresis into ΔT > max(``grow_sigma`` sigma, ``grow_min_k``),
+   8-connected (scipy.ndimage.label).
+4. **Blobs.** The pixels of a grown component at ``area_fraction`` (half) of its peak or more
+   (a blurred edge is cut where it crosses half the step: unbiased area). Size filter
+   (``min_area_px``; and ``min_area_m2`` / ``max_area_m2`` when the ground sample distance
+   ``gsd_m`` is known), then per blob: centroid, bbox, area (px, m²),
+   peak/mean ΔT, second-moment axes (elongation, orientation) and fill.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from gcs.errors import GCSError
+
+__all__ = [
+    "DetectParams",
+    "Detection",
+    "ImageError",
+    "background",
+    "detect",
+    "load_image",
+    "panel_mask",
+]
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+class ImageError(GCSError, ValueError):
+    """A thermal image cannot be read (not a PNG, not 16-bit grey, bad metadata)."""
+
+    http_status = 422
+    exit_code = 2
+
+
+@dataclass(frozen=True)
+class DetectParams:
+    """Parameters of :func:`detect` (kelvin, pixels, metres). The defaults suit a 640 x 512
+    radiometric camera at 1-5 cm/px over ~1 x 1.7 m modules with ~0.05-0.3 K noise."""
+
+    panel_contrast_k: float = 3.0  # Otsu classes must differ by this much to be panel/ground
+    panel_min_fraction: float = 0.02  # ... and the smaller class must hold this pixel share
+    unimodal: str = "panel"  # a unimodal image is all "panel" or all "ground"
+    block_px: int = 16  # tile of the first (robust) background scale
+    block_min_fraction: float = 0.25  # tiles with fewer panel pixels give no background sample
+    window_m: float = 4.0  # second background scale when gsd is known (> a module)
+    window_px: int = 144  # ... when it is not
+    smooth_px: int = 3  # box smoothing of the residual before thresholding (1 = none)
+    seed_sigma: float = 5.0  # seed threshold in robust sigmas of the panel residual
+    seed_min_k: float = 1.0  # ... and at least this many kelvin
+    grow_sigma: float = 2.5  # hysteresis (grow) threshold in sigmas
+    grow_min_k: float = 0.5  # ... and kelvin
+    area_fraction: float = 0.5  # a blob is its grown pixels at >= this fraction of its peak ΔT
+    min_area_px: int = 4
+    min_area_m2: float = 0.005  # with gsd: smaller blobs are dropped (a cell is ~0.025 m²)
+    max_area_m2: float | None = 12.0  # with gsd: larger blobs are background failures
+
+    def __post_init__(self) -> None:
+        if self.unimodal not in ("panel", "ground"):
+            raise ValueError(f"unimodal must be 'panel' or 'ground', not {self.unimodal!r}")
+        if self.block_px < 2 or self.window_px < self.block_px or self.smooth_px < 1:
+            raise ValueError("need block_px >= 2, window_px >= block_px and smooth_px >= 1")
+
+
+@dataclass
+class Detection:
+    """One warm blob. Pixel coordinates per the module docstring; ΔT in kelvin over the local
+    panel background; lengths of the equivalent rectangle (sqrt(12 x second moment))."""
+
+    u: float  # centroid, px
+    v: float
+    bbox: tuple[int, int, int, int]  # (u0, v0, u1, v1) pixel edges: columns u0..u1-1
+    area_px: int
+    area_m2: float | None  # area_px x gsd², None without gsd
+    peak_dt_k: float  # maximum of the smoothed residual
+    mean_dt_k: float  # mean of the raw residual over the blob
+    background_k: float  # local background temperature at the centroid
+    major_px: float  # length of the blob's long axis (equivalent rectangle), px
+    minor_px: float
+    elongation: float  # major / minor (>= 1)
+    orientation_deg: float  # long axis angle from +u towards +v, (-90, 90]
+    fill: float  # area / (major x minor): 1 for a rectangle, lower when ragged
+    touches_border: bool  # the blob reaches the image edge (partly outside the view)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["bbox"] = list(self.bbox)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Detection:
+        args = dict(d)
+        args["bbox"] = tuple(int(x) for x in args["bbox"])
+        return cls(**args)
+
+
+def load_image(src: str | Path | bytes) -> tuple[np.ndarray, dict[str, Any]]:
+    """A camera PNG (path or bytes) -> (kelvin float32 array (H, W), metadata dict).
+
+    The metadata is the JSON of the PNG text chunk ``capture`` ({} when absent)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(io.BytesIO(src) if isinstance(src, bytes) else src) as img:
+            img.load()
+            if img.format != "PNG":
+                raise ImageError(f"thermal image must be a PNG, not {img.format}")
+            if img.mode not in ("I;16", "I;16B", "I"):
+                raise ImageError(f"thermal image must be 16-bit grey, not mode {img.mode}")
+            centi = np.asarray(img, dtype=np.uint32 if img.mode == "I" else np.uint16)
+            text = img.info.get("capture")
+    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
+        raise ImageError(f"cannot read the thermal image: {exc}") from None
+    meta: dict[str, Any] = {}
+    if text:
+        try:
+            meta = json.loads(text)
+        except json.JSONDecodeError:
+            raise ImageError("the PNG 'capture' text chunk is not JSON") from None
+        if not isinstance(meta, dict):
+            raise ImageError("the PNG 'capture' text chunk is not a JSON object")
+    return centi.astype(np.float32) / np.float32(100.0), meta
+
+
+def panel_mask(image_k: np.ndarray, params: DetectParams = DetectParams()) -> np.ndarray:
+    """Boolean (H, W): True on panel pixels (the warm Otsu class), see the module docstring."""
+    sample = image_k[::2, ::2].ravel()
+    lo, hi = float(sample.min()), float(sample.max())
+    if not hi > lo:
+        return np.full(image_k.shape, params.unimodal == "panel")
+    counts, edges = np.histogram(sample, bins=256, range=(lo, hi))
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    w0 = np.cumsum(counts).astype(float)
+    m0 = np.cumsum(counts * centres)
+    total, mtotal = w0[-1], m0[-1]
+    w1 = total - w0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean0 = m0 / w0
+        mean1 = (mtotal - m0) / w1
+        between = w0 * w1 * (mean0 - mean1) ** 2
+    between[~np.isfinite(between)] = -1.0
+    k = int(np.argmax(between))
+    frac = min(w0[k], w1[k]) / total
+    if mean1[k] - mean0[k] < params.panel_contrast_k or frac < params.panel_min_fraction:
+        return np.full(image_k.shape, params.unimodal == "panel")
+    return image_k > edges[k + 1]
+
+
+def _block_medians(values: np.ndarray, valid: np.ndarray, min_count: int) -> np.ndarray:
+    """Median over the last axis of the `valid` entries; NaN where fewer than `min_count`."""
+    filled = np.where(valid, values, np.inf)
+    filled.sort(axis=-1)
+    n = valid.sum(axis=-1)
+    lo = np.clip((n - 1) // 2, 0, None)[..., None]
+    hi = np.clip(n // 2, 0, None)[..., None]
+    med = 0.5 * (np.take_along_axis(filled, lo, -1) + np.take_along_axis(filled, hi, -1))[..., 0]
+    return np.where(n >= max(min_count, 1), med, np.nan)
+
+
+def _interp_matrix(n_out: int, n_in: int, block: int) -> np.ndarray:
+    """(n_out, n_in) weights: linear interpolation from tile centres to pixel centres."""
+    pos = (np.arange(n_out) + 0.5) / block - 0.5  # pixel centre in tile-index units
+    pos = np.clip(pos, 0.0, n_in - 1)
+    i0 = np.minimum(np.floor(pos).astype(int), max(n_in - 2, 0))
+    t = pos - i0
+    m = np.zeros((n_out, n_in), dtype=np.float32)
+    rows = np.arange(n_out)
+    m[rows, i0] = 1.0 - t
+    if n_in > 1:
+        m[rows, i0 + 1] += t
+    else:
+        m[rows, 0] = 1.0
+    return m
+
+
+def background(
+    image_k: np.ndarray,
+    mask: np.ndarray,
+    *,
+    gsd_m: float | None = None,
+    params: DetectParams = DetectParams(),
+) -> np.ndarray:
+    """Local panel background (H, W) kelvin: two-scale robust median (module docstring)."""
+    h, w = image_k.shape
+    b = params.block_px
+    if gsd_m:
+        window_px = max(params.window_m / gsd_m, 2 * b)
+    else:
+        window_px = params.window_px
+    nb = max(1, round(window_px / b))
+    nb += 1 - nb % 2  # odd, centred
+    ny, nx = -(-h // b), -(-w // b)
+    img = np.zeros((ny * b, nx * b), dtype=np.float32)
+    img[:h, :w] = image_k
+    msk = np.zeros((ny * b, nx * b), dtype=bool)
+    msk[:h, :w] = mask
+    tiles = img.reshape(ny, b, nx, b).transpose(0, 2, 1, 3).reshape(ny, nx, b * b)
+    tmask = msk.reshape(ny, b, nx, b).transpose(0, 2, 1, 3).reshape(ny, nx, b * b)
+    first = _block_medians(tiles, tmask, int(params.block_min_fraction * b * b))
+    good = np.isfinite(first)
+    if not good.any():
+        vals = image_k[mask] if mask.any() else image_k.ravel()
+        return np.full((h, w), float(np.median(vals)), dtype=np.float32)
+    r = nb // 2
+    padded = np.pad(first, r, constant_values=np.nan)
+    win = np.lib.stride_tricks.sliding_window_view(padded, (nb, nb)).reshape(ny, nx, nb * nb)
+    second = _block_medians(win, np.isfinite(win), 1)
+    holes = ~np.isfinite(second)
+    if holes.any():  # no panel tile within a window: nearest tile that has one
+        idx = ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
+        second = second[idx[0], idx[1]]
+    ay = _interp_matrix(h, ny, b)
+    ax = _interp_matrix(w, nx, b)
+    return (ay @ second.astype(np.float32)) @ ax.T
+
+
+def detect(
+    image_k: np.ndarray, *, gsd_m: float | None = None, params: DetectParams = DetectParams()
+) -> list[Detection]:
+    """Warm defects of one thermal image (kelvin, (H, W)); ``gsd_m`` = metres per pixel on the
+    ground (nadir) enables the m² size filter and ``area_m2``. Sorted by peak ΔT, hottest first."""
+    image_k = np.asarray(image_k, dtype=np.float32)
+    if image_k.ndim != 2 or min(image_k.shape) < 2:
+        raise ImageError(f"a thermal image must be a 2-D array, not shape {image_k.shape}")
+    if not np.isfinite(image_k).all():
+        raise ImageError("the thermal image has NaN or infinite values")
+    if gsd_m is not None and not (math.isfinite(gsd_m) and gsd_m > 0):
+        raise ImageError(f"gsd_m must be a positive number of metres, not {gsd_m!r}")
+    h, w = image_k.shape
+    mask = panel_mask(image_k, params)
+    if mask.sum() < params.min_area_px:
+        return []
+    bg = background(image_k, mask, gsd_m=gsd_m, params=params)
+    resid = np.where(mask, image_k - bg, np.float32(0.0))
+    smooth = (
+        ndimage.uniform_filter(resid, params.smooth_px, mode="nearest")
+        if params.smooth_px > 1
+        else resid
+    )
+    sample = smooth[::2, ::2][mask[::2, ::2]]
+    med = float(np.median(sample))
+    sigma = 1.4826 * float(np.median(np.abs(sample - med))) or 1e-3
+    seed_t = max(params.seed_sigma * sigma, params.seed_min_k)
+    grow_t = max(params.grow_sigma * sigma, params.grow_min_k)
+    grow = (smooth > grow_t) & mask
+    labels, n = ndimage.label(grow, structure=_EIGHT)
+    if n == 0:
+        return []
+    seeded = np.zeros(n + 1, dtype=bool)
+    seeded[labels[(smooth > seed_t) & grow]] = True
+    seeded[0] = False
+    if not seeded.any():
+        return []
+    vv, uu = np.nonzero(seeded[labels])
+    lab = labels[vv, uu]
+    sm = smooth[vv, uu]
+    peak = np.full(n + 1, -np.inf)
+    np.maximum.at(peak, lab, sm)
+    keep = sm >= params.area_fraction * peak[lab]  # the blob: at least half its peak
+    vv, uu, lab = vv[keep], uu[keep], lab[keep]
+    u = uu + 0.5
+    v = vv + 0.5
+    cnt = np.bincount(lab, minlength=n + 1).astype(float)
+
+    def s(x: np.ndarray) -> np.ndarray:
+        return np.bincount(lab, weights=x, minlength=n + 1)
+
+    su, sv = s(u), s(v)
+    suu, svv, suv = s(u * u), s(v * v), s(u * v)
+    sres = s(resid[vv, uu].astype(float))
+    u0 = np.full(n + 1, w)
+    v0 = np.full(n + 1, h)
+    u1 = np.zeros(n + 1, dtype=int)
+    v1 = np.zeros(n + 1, dtype=int)
+    np.minimum.at(u0, lab, uu)
+    np.minimum.at(v0, lab, vv)
+    np.maximum.at(u1, lab, uu + 1)
+    np.maximum.at(v1, lab, vv + 1)
+    px_area = gsd_m * gsd_m if gsd_m else None
+    out = []
+    for k in np.flatnonzero(seeded):
+        a = cnt[k]
+        if a < params.min_area_px:
+            continue
+        if px_area is not None:
+            if a * px_area < params.min_area_m2:
+                continue
+            if params.max_area_m2 is not None and a * px_area > params.max_area_m2:
+                continue
+        cu, cv = su[k] / a, sv[k] / a
+        # second moments about the centroid, plus 1/12 px² for the extent of a pixel
+        muu = suu[k] / a - cu * cu + 1 / 12
+        mvv = svv[k] / a - cv * cv + 1 / 12
+        muv = suv[k] / a - cu * cv
+        tr, det = muu + mvv, muu * mvv - muv * muv
+        disc = math.sqrt(max(tr * tr / 4 - det, 0.0))
+        l1, l2 = tr / 2 + disc, max(tr / 2 - disc, 1 / 12)
+        major, minor = math.sqrt(12 * l1), math.sqrt(12 * l2)
+        angle = 0.5 * math.degrees(math.atan2(2 * muv, muu - mvv))
+        if angle <= -90:
+            angle += 180
+        bbox = (u0[k], v0[k], u1[k], v1[k])
+        iv, iu = min(int(cv), h - 1), min(int(cu), w - 1)
+        out.append(
+            Detection(
+                u=float(cu),
+                v=float(cv),
+                bbox=tuple(int(x) for x in bbox),
+                area_px=int(a),
+                area_m2=float(a * px_area) if px_area is not None else None,
+                peak_dt_k=float(peak[k]),
+                mean_dt_k=float(sres[k] / a),
+                background_k=float(bg[iv, iu]),
+                major_px=major,
+                minor_px=minor,
+                elongation=major / minor,
+                orientation_deg=float(angle),
+                fill=float(min(a / (major * minor), 1.5)),
+                touches_border=bool(bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h),
+                extra={"sigma_k": sigma},
+            )
+        )
+    out.sort(key=lambda d: -d.peak_dt_k)
+    return out
