@@ -1,0 +1,156 @@
+"""Typed settings of the GCS service: command-line options over ``GCS_*`` environment variables
+over defaults.
+
+=================  ===========================  ==============================================
+setting            environment                  default
+=================  ===========================  ==============================================
+host               ``GCS_HOST``                 ``127.0.0.1`` (HTTP bind address)
+port               ``GCS_PORT``                 ``8000`` (1..65535)
+links              ``GCS_LINKS=a,b``            ``["udpin:127.0.0.1:14550"]`` (MAVLink link URLs,
+                                                comma-separated or a JSON list)
+db                 ``GCS_DB``                   ``sqlite:///DATA_DIR/gcs.sqlite`` (SQLAlchemy URL)
+data_dir           ``GCS_DATA_DIR``             ``./gcs_data`` (database, images, reports)
+token              ``GCS_TOKEN``                None: :meth:`Settings.ensure_token` makes one
+system_id          ``GCS_SYSTEM_ID``            255 (our MAVLink system id, 1..255)
+component_id       ``GCS_COMPONENT_ID``         190 (MAV_COMP_ID_MISSIONPLANNER, 1..255)
+cors_origins       ``GCS_CORS_ORIGINS=a,b``     ``[]`` (origins allowed to call the API)
+web_dir            ``GCS_WEB_DIR``              the repository's ``web/`` next to ``gcs/``
+telemetry_hz       ``GCS_TELEMETRY_HZ``         5.0 (max WebSocket telemetry rate per vehicle, Hz)
+=================  ===========================  ==============================================
+
+A bad value raises :class:`gcs.errors.ConfigError` with one line naming the setting and its
+variable (exit code 2).
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from sqlalchemy.engine import make_url
+from sqlalchemy.exc import ArgumentError
+
+import gcs
+from gcs.comms.urls import parse_link_url
+from gcs.errors import ConfigError, LinkError
+
+ENV_PREFIX = "GCS_"
+DEFAULT_LINK = "udpin:127.0.0.1:14550"
+DEFAULT_WEB_DIR = Path(gcs.__file__).resolve().parent.parent / "web"
+
+
+def _split_list(value: Any) -> Any:
+    """``"a, b"`` -> ``["a", "b"]``; a JSON list string is parsed; lists pass through."""
+    if isinstance(value, str):
+        text = value.strip()
+        if text.startswith("["):
+            try:
+                return json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"not a JSON list: {exc.msg}") from None
+        return [part.strip() for part in text.split(",") if part.strip()]
+    return value
+
+
+class Settings(BaseSettings):
+    """The service's settings; see the module docstring for names, variables and defaults."""
+
+    model_config = SettingsConfigDict(
+        env_prefix=ENV_PREFIX, extra="forbid", validate_default=True, case_sensitive=False
+    )
+
+    host: str = Field("127.0.0.1", min_length=1)
+    port: int = Field(8000, ge=1, le=65535)
+    links: Annotated[list[str], NoDecode] = Field(default_factory=lambda: [DEFAULT_LINK])
+    db: str | None = None
+    data_dir: Path = Path("./gcs_data")
+    token: str | None = None
+    system_id: int = Field(255, ge=1, le=255)
+    component_id: int = Field(190, ge=1, le=255)
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    web_dir: Path = DEFAULT_WEB_DIR
+    telemetry_hz: float = Field(5.0, gt=0, allow_inf_nan=False)
+
+    @field_validator("links", "cors_origins", mode="before")
+    @classmethod
+    def _lists(cls, value: Any) -> Any:
+        return _split_list(value)
+
+    @field_validator("links")
+    @classmethod
+    def _link_urls(cls, links: list[str]) -> list[str]:
+        if not links:
+            raise ValueError("give at least one MAVLink link URL")
+        for url in links:
+            try:
+                parse_link_url(url)
+            except LinkError as exc:
+                raise ValueError(str(exc)) from None
+        return links
+
+    @field_validator("token")
+    @classmethod
+    def _token(cls, token: str | None) -> str | None:
+        if token is not None and len(token.strip()) < 8:
+            raise ValueError("an API token must have at least 8 characters")
+        return token.strip() if token is not None else None
+
+    @field_validator("db")
+    @classmethod
+    def _database_url(cls, db: str | None) -> str | None:
+        if db is None:
+            return None
+        try:
+            make_url(db)
+        except ArgumentError:
+            raise ValueError(
+                "not an SQLAlchemy URL (e.g. sqlite:///path/gcs.sqlite or "
+                "postgresql://user@host/db)"
+            ) from None
+        return db
+
+    @model_validator(mode="after")
+    def _default_database(self) -> Settings:
+        if self.db is None:
+            self.db = f"sqlite:///{self.data_dir.expanduser().resolve() / 'gcs.sqlite'}"
+        return self
+
+    def ensure_token(self) -> str:
+        """The API token: the configured one, or a new random one (kept in these settings)."""
+        if self.token is None:
+            self.token = secrets.token_urlsafe(24)
+        return self.token
+
+
+def settings_from(cli: dict[str, Any] | None = None) -> Settings:
+    """Settings from ``GCS_*`` variables, with the CLI values that are not None on top.
+
+    Raises :class:`ConfigError` with one line for a bad or unknown setting.
+    """
+    overrides = {key: value for key, value in (cli or {}).items() if value is not None}
+    unknown = sorted(set(overrides) - set(Settings.model_fields))
+    if unknown:
+        raise ConfigError(f"unknown setting {unknown[0]!r}")
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        raise ConfigError(_one_line(exc, overrides)) from None
+
+
+def _one_line(exc: ValidationError, overrides: dict[str, Any]) -> str:
+    """``port (GCS_PORT): Input should be less than or equal to 65535, got 70000``."""
+    error = exc.errors()[0]
+    name = str(error["loc"][0]) if error["loc"] else ""
+    message = error["msg"].removeprefix("Value error, ")
+    if not name:  # a model validator: its message names the setting
+        return message
+    where = "command line" if name in overrides else ENV_PREFIX + name.upper()
+    got = error.get("input")
+    secret = name == "token"
+    quiet = secret or got is None or isinstance(got, dict) or str(got) in message
+    shown = "" if quiet else f", got {got!r}"
+    return f"{name} ({where}): {message}{shown}"
