@@ -1,0 +1,393 @@
+// The dashboard: wires the REST/WS client to the map and the panels.
+// State lives here (vehicles by system id, missions by id, the selected mission's detail);
+// the live feed (WebSocket) updates it; without a token, or while the socket is down, the
+// open GETs are polled every few seconds instead.
+
+import { ApiError, LiveFeed, adoptTokenFromUrl, api, getToken, setToken } from "./api.js";
+import { EventList } from "./events.js";
+import { renderFleet } from "./fleet.js";
+import { MetricMap } from "./map.js";
+import {
+  ACTIONS_BY_STATUS,
+  renderFigures,
+  renderMissionList,
+  renderUavTable,
+  uavColours,
+} from "./mission.js";
+import { ScenarioForm } from "./scenario.js";
+
+const POLL_MS = 2000;
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  vehicles: new Map(),
+  missions: new Map(),
+  selectedId: null,
+  detail: null,
+  picked: {}, // uav -> system chosen by the operator for the next upload
+  wsOpen: false,
+};
+
+const map = new MetricMap($("map"), {
+  onPick: (kind, ll) => form.pick(kind, ll),
+  onOrigin: (o) => ($("map-origin").textContent = `origin ${o.lat.toFixed(5)}, ${o.lon.toFixed(5)}`),
+});
+const form = new ScenarioForm(map, () => [...state.vehicles.values()]);
+const events = new EventList($("events"));
+window.gcsDashboard = { state, map, form }; // for the operator's console and the tests
+
+// -- messages near the actions ---------------------------------------------------------
+function show(id, text) {
+  const e = $(id);
+  e.textContent = text || "";
+  e.hidden = !text;
+}
+
+function errorText(err) {
+  if (err instanceof ApiError) {
+    if (err.status === 401 || err.status === 403) tokenRejected(err);
+    return err.toString();
+  }
+  return err?.message || String(err);
+}
+
+// -- token -------------------------------------------------------------------------------
+function renderToken() {
+  const token = getToken();
+  const badge = $("token-state");
+  badge.textContent = token ? "token set" : "token needed for actions";
+  badge.classList.toggle("warn", !token);
+  badge.dataset.state = token ? "set" : "needed";
+  $("token-form").hidden = Boolean(token) && !state.tokenRejected;
+  for (const b of document.querySelectorAll(".needs-token")) {
+    b.disabled = !token || b.dataset.busy === "1";
+    b.title = token ? "" : "token needed: open the address gcs serve printed (/?token=...)";
+  }
+  if (state.detail) renderActions();
+}
+
+function tokenRejected(err) {
+  state.tokenRejected = true;
+  $("token-state").textContent = err.status === 401 ? "token needed" : "token rejected";
+  $("token-form").hidden = false;
+}
+
+$("token-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  setToken($("token-input").value.trim());
+  $("token-input").value = "";
+  state.tokenRejected = false;
+  renderToken();
+  feed.restart();
+});
+
+// -- missions ----------------------------------------------------------------------------
+function renderMissions() {
+  renderMissionList($("missions"), [...state.missions.values()], state.selectedId, select);
+}
+
+async function select(id) {
+  state.selectedId = id;
+  state.picked = {};
+  renderMissions();
+  show("action-error", "");
+  show("action-note", "");
+  try {
+    setDetail(await api.mission(id), { fit: true });
+  } catch (err) {
+    show("action-error", errorText(err));
+  }
+}
+
+function setDetail(detail, { fit = false } = {}) {
+  const fresh = !state.detail || state.detail.id !== detail.id || state.detail.plan !== detail.plan;
+  state.detail = detail;
+  state.selectedId = detail.id;
+  mergeListItem(detail);
+  if (fresh && (detail.geojson || detail.plan)) {
+    map.setMission(detail);
+    if (fit) map.fit();
+  }
+  renderDetail();
+}
+
+function mergeListItem(m) {
+  const old = state.missions.get(m.id) || {};
+  const item = { ...old, id: m.id, status: m.status, progress: m.progress };
+  if (m.name !== undefined) item.name = m.name;
+  if (m.summary) item.summary = m.summary;
+  else if (m.plan && !old.summary) {
+    const cov = Object.values(m.plan.coverage || {});
+    item.summary = {
+      cost: m.plan.cost,
+      uavs: (m.plan.uavs || []).length,
+      regions: (m.plan.order || []).length,
+      coverage_min: cov.length ? Math.min(...cov) : null,
+    };
+  }
+  state.missions.set(m.id, item);
+  renderMissions();
+}
+
+function renderActions() {
+  const d = state.detail;
+  const allowed = ACTIONS_BY_STATUS[d.status] || [];
+  for (const b of document.querySelectorAll("[data-action]")) {
+    b.classList.toggle("suggested", allowed.includes(b.dataset.action));
+    b.disabled = !getToken() || b.dataset.busy === "1";
+  }
+}
+
+function renderDetail() {
+  const d = state.detail;
+  $("detail-empty").hidden = Boolean(d);
+  $("detail-body").hidden = !d;
+  $("detail").dataset.id = d ? d.id : "";
+  if (!d) return;
+  $("detail-name").textContent = `#${d.id} ${d.name || ""}`;
+  const st = $("detail-status");
+  st.textContent = d.status;
+  st.className = `status s-${d.status}`;
+  st.dataset.status = d.status;
+  const p = Math.max(0, Math.min(1, Number(d.progress) || 0));
+  $("detail-progress").textContent = `${(p * 100).toFixed(0)} %`;
+  $("detail-progress").dataset.value = p.toFixed(3);
+  $("detail-progress-bar").style.width = `${(p * 100).toFixed(1)}%`;
+  renderFigures($("figures"), d.plan);
+  const systems = [...state.vehicles.keys()].sort((a, b) => a - b);
+  renderUavTable($("uav-body"), d, systems, state.picked);
+  $("detail-error").textContent = d.error ? `error: ${d.error}` : "";
+  for (const [id, fmt] of [["exp-geojson", "geojson"], ["exp-kml", "kml"], ["exp-plan", "plan"], ["exp-wp", "waypoints"]]) {
+    $(id).href = api.exportUrl(d.id, fmt);
+  }
+  renderActions();
+}
+
+/** A mission frame from the socket (status, progress, assignments) or a list item. */
+function missionUpdate(m) {
+  mergeListItem(m);
+  const d = state.detail;
+  if (d && d.id === m.id) {
+    const statusChanged = m.status && m.status !== d.status;
+    Object.assign(d, m);
+    renderDetail();
+    if (statusChanged) refreshDetail();
+  }
+}
+
+async function refreshDetail() {
+  if (state.selectedId === null) return;
+  try {
+    const d = await api.mission(state.selectedId);
+    if (d.id === state.selectedId) setDetail(d);
+  } catch (err) {
+    if (err.status === 404) {
+      state.missions.delete(state.selectedId);
+      state.selectedId = null;
+      state.detail = null;
+      map.setMission(null);
+      renderMissions();
+      renderDetail();
+    }
+  }
+}
+
+// -- actions -----------------------------------------------------------------------------
+async function busy(button, work) {
+  button.dataset.busy = "1";
+  button.disabled = true;
+  try {
+    return await work();
+  } finally {
+    button.dataset.busy = "";
+    renderToken();
+  }
+}
+
+$("plan").addEventListener("click", async (e) => {
+  show("plan-error", "");
+  let body;
+  try {
+    body = form.request();
+  } catch (err) {
+    show("plan-error", err.message);
+    return;
+  }
+  const btn = e.currentTarget;
+  btn.textContent = "Planning…";
+  await busy(btn, async () => {
+    try {
+      const detail = await api.createMission(body);
+      state.picked = {};
+      setDetail(detail, { fit: true });
+      form.setTool("pan");
+    } catch (err) {
+      show("plan-error", errorText(err));
+    }
+  });
+  btn.textContent = "Plan";
+});
+
+let deleteArmed = null;
+for (const b of document.querySelectorAll("[data-action]")) {
+  b.addEventListener("click", async () => {
+    const d = state.detail;
+    if (!d) return;
+    const verb = b.dataset.action;
+    show("action-error", "");
+    show("action-note", "");
+    if (verb === "delete" && deleteArmed !== d.id) {
+      // two clicks to delete: the first one asks
+      deleteArmed = d.id;
+      b.textContent = "Confirm delete";
+      setTimeout(() => {
+        deleteArmed = null;
+        b.textContent = "Delete";
+      }, 4000);
+      return;
+    }
+    await busy(b, async () => {
+      try {
+        if (verb === "upload") {
+          const picked = Object.keys(state.picked).length ? { ...state.picked } : undefined;
+          const uploads = await api.upload(d.id, picked);
+          mergeUploads(d.id, uploads);
+          show("action-note", "upload started");
+        } else if (verb === "delete") {
+          deleteArmed = null;
+          b.textContent = "Delete";
+          await api.deleteMission(d.id);
+          state.missions.delete(d.id);
+          state.selectedId = null;
+          state.detail = null;
+          map.setMission(null);
+          renderMissions();
+          renderDetail();
+        } else {
+          const detail = await api.action(d.id, verb);
+          if (detail && detail.id === d.id) setDetail(detail);
+          show("action-note", `${verb}: accepted`);
+        }
+      } catch (err) {
+        show("action-error", errorText(err));
+      }
+    });
+  });
+}
+
+/** The uploads list (POST upload's answer or GET uploads) into the detail's assignments. */
+function mergeUploads(id, uploads) {
+  const d = state.detail;
+  const list = Array.isArray(uploads) ? uploads : uploads?.uploads;
+  if (!d || d.id !== id || !Array.isArray(list)) return;
+  const byUav = new Map((d.assignments || []).map((a) => [a.uav, a]));
+  for (const u of list) byUav.set(u.uav, { ...(byUav.get(u.uav) || {}), ...u });
+  d.assignments = [...byUav.values()];
+  renderDetail();
+}
+
+// -- vehicles and events -------------------------------------------------------------------
+function setVehicles(list, replace = false) {
+  if (replace) state.vehicles.clear();
+  for (const v of list) state.vehicles.set(v.system, { ...(state.vehicles.get(v.system) || {}), ...v });
+  renderFleet($("fleet-body"), [...state.vehicles.values()]);
+  map.updateVehicles(list, uavColours(state.detail));
+}
+
+function onMessage(msg) {
+  switch (msg.type) {
+    case "hello":
+      if (Array.isArray(msg.vehicles)) setVehicles(msg.vehicles, true);
+      if (Array.isArray(msg.missions)) {
+        for (const m of msg.missions) mergeListItem(m);
+      }
+      catchUpEvents();
+      break;
+    case "telemetry":
+      setVehicles(msg.vehicles || []);
+      break;
+    case "event":
+      events.add([msg.event]);
+      break;
+    case "mission":
+      if (msg.mission) missionUpdate(msg.mission);
+      break;
+    default:
+      break; // capture / finding frames belong to the payload view (issue 6)
+  }
+}
+
+async function catchUpEvents() {
+  try {
+    events.add(await api.events(events.lastId, 200));
+  } catch {
+    // shown by the health badge
+  }
+}
+
+// -- polling fallback and health -----------------------------------------------------------
+async function poll() {
+  try {
+    const h = await api.health();
+    const links = Array.isArray(h.links) ? h.links.length : 0;
+    $("health").textContent = `service ${h.status} · v${h.version ?? "?"} · ${links} link(s) · ${h.vehicles ?? 0} vehicle(s)`;
+    $("health").classList.remove("warn");
+  } catch (err) {
+    $("health").textContent = errorText(err);
+    $("health").classList.add("warn");
+  }
+  if (state.wsOpen) return;
+  try {
+    const [vehicles, missions] = await Promise.all([api.vehicles(), api.missions()]);
+    setVehicles(vehicles, true);
+    for (const m of missions) missionUpdate(m);
+    await catchUpEvents();
+    const d = state.detail;
+    if (d && !["planned", "completed", "aborted", "failed"].includes(d.status)) await refreshDetail();
+  } catch {
+    // the health badge says why
+  }
+}
+
+const feed = new LiveFeed({
+  onMessage,
+  onState: (s, info) => {
+    state.wsOpen = s === "open";
+    const live = $("live");
+    live.dataset.state = s;
+    live.textContent =
+      s === "open" ? "live" : s === "connecting" ? "connecting…" : `offline, retry in ${(info.retryMs / 1000).toFixed(1)} s`;
+    live.classList.toggle("warn", s !== "open");
+  },
+});
+
+$("map-fit").addEventListener("click", () => map.fit());
+$("map-trails").addEventListener("click", () => map.clearTrails());
+
+async function init() {
+  adoptTokenFromUrl();
+  renderToken();
+  renderDetail();
+  renderFleet($("fleet-body"), []);
+  try {
+    form.setPlants(await api.plants());
+  } catch (err) {
+    show("plan-error", `plants: ${errorText(err)}`);
+  }
+  try {
+    for (const m of await api.missions()) mergeListItem(m);
+  } catch {
+    // poll() reports the service state
+  }
+  renderMissions();
+  await poll();
+  if (getToken()) feed.start();
+  else {
+    const live = $("live");
+    live.textContent = "polling (no token)";
+    live.dataset.state = "polling";
+  }
+  setInterval(poll, POLL_MS);
+}
+
+init();

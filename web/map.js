@@ -1,0 +1,434 @@
+// The metric map: an SVG in local metres (x east, y north) around an origin, with a grid, a
+// scale bar and a north arrow; pan by dragging, zoom with the wheel (about the cursor).
+// Layers: regions, each UAV's planned path in its colour, the starts, live vehicles as heading
+// arrows with a trail, labels, and the operator's drawing (draft regions and starts).
+// All geometry is kept in WGS84 (lon, lat) and projected with the current origin's frame.
+// Geometry sits in a "world" group scaled by the view (strokes do not scale); markers and
+// labels are placed in screen pixels on every view change.
+
+import { LocalFrame, formatMetres, niceLength } from "./geo.js";
+
+const NS = "http://www.w3.org/2000/svg";
+// matplotlib's tab10, as gcs.export colours the paths
+export const PALETTE = [
+  "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
+];
+const TRAIL_POINTS = 800; // per vehicle
+const TRAIL_STEP_M = 0.5; // a trail point every half metre moved
+
+function node(tag, attrs = {}, parent = null, text = null) {
+  const e = document.createElementNS(NS, tag);
+  for (const [k, v] of Object.entries(attrs)) if (v !== undefined && v !== null) e.setAttribute(k, v);
+  if (text !== null) e.textContent = text;
+  if (parent) parent.appendChild(e);
+  return e;
+}
+
+/** Smallest 1/2/5 x 10^k at least `x`. */
+function niceUp(x) {
+  const p = 10 ** Math.floor(Math.log10(x));
+  for (const m of [1, 2, 5, 10]) if (m * p >= x) return m * p;
+  return 10 * p;
+}
+
+/** The drawable parts of a mission detail: regions, paths and starts in lon/lat. */
+export function missionShapes(detail) {
+  const shapes = { regions: [], paths: [], starts: [], origin: null };
+  if (!detail) return shapes;
+  const gj = detail.geojson;
+  const plan = detail.plan;
+  shapes.origin = plan?.origin || gj?.properties?.origin || null;
+  if (gj && Array.isArray(gj.features)) {
+    for (const f of gj.features) {
+      const p = f.properties || {};
+      const g = f.geometry || {};
+      if (g.type === "Polygon" && (p.role === "region" || !p.role)) {
+        shapes.regions.push({ id: String(p.id ?? shapes.regions.length + 1), ring: g.coordinates[0] });
+      } else if (g.type === "LineString" && p.role === "path") {
+        shapes.paths.push({ uav: String(p.uav), colour: p.colour, coords: g.coordinates });
+      } else if (g.type === "Point" && p.role === "uav") {
+        shapes.starts.push({ id: String(p.id), colour: p.colour, coord: g.coordinates });
+      }
+    }
+  } else if (plan && plan.origin && Array.isArray(plan.uavs)) {
+    const f = new LocalFrame(plan.origin);
+    plan.uavs.forEach((u, k) => {
+      const colour = PALETTE[k % PALETTE.length];
+      shapes.starts.push({ id: u.id, colour, coord: f.toLonLat(...u.start) });
+      if (u.waypoints?.length) {
+        const coords = [u.start, ...u.waypoints].map(([x, y]) => f.toLonLat(x, y));
+        shapes.paths.push({ uav: u.id, colour, coords });
+      }
+    });
+  }
+  shapes.paths.forEach((p, k) => (p.colour ||= PALETTE[k % PALETTE.length]));
+  shapes.starts.forEach((s, k) => (s.colour ||= PALETTE[k % PALETTE.length]));
+  return shapes;
+}
+
+export class MetricMap {
+  /** `onPick(kind, [lon, lat])` is called for "click" / "dblclick" while a draw tool is on. */
+  constructor(svg, { onPick = () => {}, onOrigin = () => {} } = {}) {
+    this.svg = svg;
+    this.onPick = onPick;
+    this.onOrigin = onOrigin;
+    this.frame = new LocalFrame({ lat: 0, lon: 0 });
+    this.hasOrigin = false;
+    this.view = { cx: 0, cy: 0, scale: 1 }; // centre in metres, pixels per metre
+    this.w = 800;
+    this.h = 600;
+    this.tool = "pan";
+    this.shapes = missionShapes(null);
+    this.vehicles = new Map(); // system -> {lon, lat, heading, label, uav, trail}
+    this.draft = { regions: [], current: [], starts: [] };
+    this.build();
+    this.listen();
+    this.resize();
+  }
+
+  build() {
+    const s = this.svg;
+    s.replaceChildren();
+    this.gGrid = node("g", { class: "grid" }, s);
+    this.gWorld = node("g", { class: "world" }, s);
+    this.gRegions = node("g", { class: "regions" }, this.gWorld);
+    this.gPaths = node("g", { class: "paths" }, this.gWorld);
+    this.gTrails = node("g", { class: "trails" }, this.gWorld);
+    this.gDraft = node("g", { class: "draft" }, this.gWorld);
+    this.gOverlay = node("g", { class: "overlay" }, s);
+    this.gChrome = node("g", { class: "chrome" }, s);
+  }
+
+  listen() {
+    const s = this.svg;
+    let press = null;
+    s.addEventListener("pointerdown", (e) => {
+      if (e.button !== 0) return;
+      press = { x: e.clientX, y: e.clientY, cx: this.view.cx, cy: this.view.cy, moved: false };
+      s.setPointerCapture(e.pointerId);
+    });
+    s.addEventListener("pointermove", (e) => {
+      if (!press) return;
+      const dx = e.clientX - press.x;
+      const dy = e.clientY - press.y;
+      if (!press.moved && Math.hypot(dx, dy) < 4) return;
+      press.moved = true;
+      this.view.cx = press.cx - dx / this.view.scale;
+      this.view.cy = press.cy + dy / this.view.scale;
+      this.renderView();
+    });
+    s.addEventListener("pointerup", (e) => {
+      const p = press;
+      press = null;
+      if (p && !p.moved && this.tool !== "pan") this.onPick("click", this.eventLonLat(e));
+    });
+    s.addEventListener("pointercancel", () => (press = null));
+    s.addEventListener("dblclick", (e) => {
+      if (this.tool !== "pan") this.onPick("dblclick", this.eventLonLat(e));
+      e.preventDefault();
+    });
+    s.addEventListener(
+      "wheel",
+      (e) => {
+        e.preventDefault();
+        const factor = Math.exp(-e.deltaY * 0.0015);
+        this.zoomAt(this.eventPixel(e), factor);
+      },
+      { passive: false },
+    );
+    new ResizeObserver(() => this.resize()).observe(s);
+  }
+
+  resize() {
+    const r = this.svg.getBoundingClientRect();
+    this.w = Math.max(100, r.width);
+    this.h = Math.max(100, r.height);
+    this.svg.setAttribute("viewBox", `0 0 ${this.w} ${this.h}`);
+    this.renderView();
+  }
+
+  // -- coordinates ---------------------------------------------------------------------
+  eventPixel(e) {
+    const r = this.svg.getBoundingClientRect();
+    return [e.clientX - r.left, e.clientY - r.top];
+  }
+
+  eventLonLat(e) {
+    const [px, py] = this.eventPixel(e);
+    return this.frame.toLonLat(...this.pixelToLocal(px, py));
+  }
+
+  pixelToLocal(px, py) {
+    const v = this.view;
+    return [v.cx + (px - this.w / 2) / v.scale, v.cy - (py - this.h / 2) / v.scale];
+  }
+
+  localToPixel(x, y) {
+    const v = this.view;
+    return [this.w / 2 + (x - v.cx) * v.scale, this.h / 2 - (y - v.cy) * v.scale];
+  }
+
+  lonLatToPixel([lon, lat]) {
+    return this.localToPixel(...this.frame.toLocal(lon, lat));
+  }
+
+  /** Screen pixel of a lon/lat, for tests and tools. */
+  pixelOf(lon, lat) {
+    return this.lonLatToPixel([lon, lat]);
+  }
+
+  zoomAt([px, py], factor) {
+    const [x, y] = this.pixelToLocal(px, py);
+    const scale = Math.min(200, Math.max(0.005, this.view.scale * factor));
+    this.view.scale = scale;
+    // keep (x, y) under the cursor
+    this.view.cx = x - (px - this.w / 2) / scale;
+    this.view.cy = y + (py - this.h / 2) / scale;
+    this.renderView();
+  }
+
+  // -- data ----------------------------------------------------------------------------
+  /** Map origin (lat, lon): everything is drawn in metres around it. */
+  setOrigin(origin, { fit = false } = {}) {
+    if (!origin || !Number.isFinite(Number(origin.lat)) || !Number.isFinite(Number(origin.lon))) return;
+    if (!this.hasOrigin || !this.frame.same(origin)) {
+      this.frame = new LocalFrame(origin);
+      this.hasOrigin = true;
+      this.onOrigin(this.frame.origin);
+      this.renderData();
+    }
+    if (fit) this.fit();
+  }
+
+  setMission(detail) {
+    this.shapes = missionShapes(detail);
+    if (this.shapes.origin) this.setOrigin(this.shapes.origin);
+    this.renderData();
+  }
+
+  setDraft(draft) {
+    this.draft = draft;
+    this.renderDraft();
+    this.renderOverlay();
+  }
+
+  setTool(tool) {
+    this.tool = tool;
+    this.svg.dataset.tool = tool;
+  }
+
+  /** Update vehicles from telemetry items (contract section 2 vehicle objects). */
+  updateVehicles(items, uavColours = {}) {
+    for (const v of items) {
+      if (v.lat === null || v.lat === undefined || v.lon === null || v.lon === undefined) continue;
+      let m = this.vehicles.get(v.system);
+      if (!m) {
+        m = { trail: [] };
+        this.vehicles.set(v.system, m);
+      }
+      m.lon = v.lon;
+      m.lat = v.lat;
+      m.heading = v.heading_deg ?? 0;
+      m.uav = v.uav || null;
+      m.alt = v.alt;
+      m.colour = (m.uav && uavColours[m.uav]) || PALETTE[(v.system - 1) % PALETTE.length];
+      const last = m.trail[m.trail.length - 1];
+      if (!last || this.metresBetween(last, [v.lon, v.lat]) >= TRAIL_STEP_M) {
+        m.trail.push([v.lon, v.lat]);
+        if (m.trail.length > TRAIL_POINTS) m.trail.splice(0, m.trail.length - TRAIL_POINTS);
+      }
+    }
+    if (!this.hasOrigin) {
+      const first = items.find((v) => v.lat !== null && v.lat !== undefined);
+      if (first) this.setOrigin({ lat: first.lat, lon: first.lon }, { fit: true });
+    }
+    this.renderTrails();
+    this.renderOverlay();
+  }
+
+  clearTrails() {
+    for (const m of this.vehicles.values()) m.trail = m.trail.slice(-1);
+    this.renderTrails();
+  }
+
+  metresBetween(a, b) {
+    const [x1, y1] = this.frame.toLocal(...a);
+    const [x2, y2] = this.frame.toLocal(...b);
+    return Math.hypot(x2 - x1, y2 - y1);
+  }
+
+  /** Zoom to show the mission, the drawing and the vehicles. */
+  fit() {
+    const pts = [];
+    for (const r of this.shapes.regions) pts.push(...r.ring);
+    for (const p of this.shapes.paths) pts.push(...p.coords);
+    for (const s of this.shapes.starts) pts.push(s.coord);
+    for (const r of this.draft.regions) pts.push(...r.ring);
+    pts.push(...this.draft.current, ...this.draft.starts.map((s) => s.coord));
+    for (const v of this.vehicles.values()) pts.push([v.lon, v.lat]);
+    if (!pts.length) return;
+    const xy = pts.map(([lon, lat]) => this.frame.toLocal(lon, lat));
+    const xs = xy.map((p) => p[0]);
+    const ys = xy.map((p) => p[1]);
+    const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
+    this.view.cx = (x0 + x1) / 2;
+    this.view.cy = (y0 + y1) / 2;
+    this.view.scale = Math.min(
+      (this.w * 0.85) / Math.max(x1 - x0, 20),
+      (this.h * 0.85) / Math.max(y1 - y0, 20),
+    );
+    this.renderView();
+  }
+
+  // -- drawing -------------------------------------------------------------------------
+  localPoints(coords) {
+    return coords
+      .map(([lon, lat]) => this.frame.toLocal(lon, lat))
+      .map(([x, y]) => `${x.toFixed(2)},${y.toFixed(2)}`)
+      .join(" ");
+  }
+
+  renderData() {
+    this.gRegions.replaceChildren();
+    for (const r of this.shapes.regions) {
+      node("polygon", { points: this.localPoints(r.ring), class: "region", "data-testid": "region", "data-region": r.id }, this.gRegions);
+    }
+    this.gPaths.replaceChildren();
+    for (const p of this.shapes.paths) {
+      node("polyline", {
+        points: this.localPoints(p.coords),
+        class: "uav-path",
+        stroke: p.colour,
+        "data-testid": "uav-path",
+        "data-uav": p.uav,
+      }, this.gPaths);
+    }
+    this.renderTrails();
+    this.renderDraft();
+    this.renderView();
+  }
+
+  renderTrails() {
+    this.gTrails.replaceChildren();
+    for (const [system, m] of this.vehicles) {
+      if (m.trail.length < 2) continue;
+      node("polyline", {
+        points: this.localPoints(m.trail),
+        class: "trail",
+        stroke: m.colour,
+        "data-testid": "trail",
+        "data-system": system,
+      }, this.gTrails);
+    }
+  }
+
+  renderDraft() {
+    this.gDraft.replaceChildren();
+    for (const r of this.draft.regions) {
+      node("polygon", { points: this.localPoints(r.ring), class: "draft-region", "data-testid": "draft-region" }, this.gDraft);
+    }
+    if (this.draft.current.length) {
+      node("polyline", { points: this.localPoints(this.draft.current), class: "draft-open", "data-testid": "draft-open" }, this.gDraft);
+    }
+  }
+
+  /** Everything that depends on the view: world transform, grid, markers, chrome. */
+  renderView() {
+    const { cx, cy, scale: s } = this.view;
+    const tx = this.w / 2 - cx * s;
+    const ty = this.h / 2 + cy * s;
+    this.gWorld.setAttribute("transform", `matrix(${s} 0 0 ${-s} ${tx} ${ty})`);
+    this.svg.dataset.scale = s.toFixed(4);
+    this.renderGrid();
+    this.renderOverlay();
+    this.renderChrome();
+  }
+
+  renderGrid() {
+    const g = this.gGrid;
+    g.replaceChildren();
+    const step = niceUp(90 / this.view.scale);
+    const [xa, ya] = this.pixelToLocal(0, this.h);
+    const [xb, yb] = this.pixelToLocal(this.w, 0);
+    for (let x = Math.ceil(xa / step) * step; x <= xb; x += step) {
+      const [px] = this.localToPixel(x, 0);
+      node("line", { x1: px, y1: 0, x2: px, y2: this.h, class: x === 0 ? "axis" : "" }, g);
+      node("text", { x: px + 3, y: this.h - 6, class: "grid-label" }, g, `${formatMetres(x)}`);
+    }
+    for (let y = Math.ceil(ya / step) * step; y <= yb; y += step) {
+      const [, py] = this.localToPixel(0, y);
+      node("line", { x1: 0, y1: py, x2: this.w, y2: py, class: y === 0 ? "axis" : "" }, g);
+      node("text", { x: 4, y: py - 3, class: "grid-label" }, g, `${formatMetres(y)}`);
+    }
+  }
+
+  renderOverlay() {
+    const g = this.gOverlay;
+    g.replaceChildren();
+    for (const r of this.shapes.regions) {
+      const [px, py] = this.centroidPixel(r.ring);
+      node("text", { x: px, y: py, class: "region-label" }, g, r.id);
+    }
+    for (const st of this.shapes.starts) {
+      const [px, py] = this.lonLatToPixel(st.coord);
+      node("rect", { x: px - 5, y: py - 5, width: 10, height: 10, fill: st.colour, class: "start", "data-testid": "uav-start", "data-uav": st.id }, g);
+      node("text", { x: px + 8, y: py + 14, class: "start-label" }, g, st.id);
+    }
+    this.draft.current.forEach((c) => {
+      const [px, py] = this.lonLatToPixel(c);
+      node("circle", { cx: px, cy: py, r: 4, class: "draft-vertex", "data-testid": "draft-vertex" }, g);
+    });
+    this.draft.starts.forEach((st) => {
+      const [px, py] = this.lonLatToPixel(st.coord);
+      node("rect", { x: px - 5, y: py - 5, width: 10, height: 10, class: "draft-start", "data-testid": "draft-start" }, g);
+      node("text", { x: px + 8, y: py + 14, class: "start-label" }, g, st.id);
+    });
+    for (const [system, m] of this.vehicles) {
+      const [px, py] = this.lonLatToPixel([m.lon, m.lat]);
+      const [east, north] = this.frame.toLocal(m.lon, m.lat);
+      const v = node("g", {
+        transform: `translate(${px.toFixed(1)} ${py.toFixed(1)})`,
+        class: "vehicle",
+        "data-testid": "vehicle",
+        "data-system": system,
+        "data-east": east.toFixed(1),
+        "data-north": north.toFixed(1),
+        "data-heading": Math.round(m.heading),
+      }, g);
+      node("polygon", { points: "0,-11 7,8 0,4 -7,8", fill: m.colour, transform: `rotate(${m.heading})` }, v);
+      const alt = Number.isFinite(m.alt) ? ` ${m.alt.toFixed(0)} m` : "";
+      node("text", { x: 10, y: -8, class: "vehicle-label" }, v, `#${system}${m.uav ? ` ${m.uav}` : ""}${alt}`);
+    }
+  }
+
+  centroidPixel(ring) {
+    const pts = ring.map((c) => this.lonLatToPixel(c));
+    const n = Math.max(1, pts.length - 1); // the ring repeats its first point
+    let sx = 0;
+    let sy = 0;
+    for (let i = 0; i < n; i++) {
+      sx += pts[i][0];
+      sy += pts[i][1];
+    }
+    return [sx / n, sy / n];
+  }
+
+  renderChrome() {
+    const g = this.gChrome;
+    g.replaceChildren();
+    // scale bar, bottom left
+    const len = niceLength(140 / this.view.scale);
+    const px = len * this.view.scale;
+    const x0 = 16;
+    const y0 = this.h - 26;
+    node("rect", { x: x0 - 6, y: y0 - 20, width: px + 12, height: 30, class: "chrome-bg" }, g);
+    node("path", { d: `M${x0},${y0 - 5} V${y0} H${x0 + px} V${y0 - 5}`, class: "scale-bar", "data-testid": "scale-bar" }, g);
+    node("text", { x: x0 + px / 2, y: y0 - 8, class: "scale-label", "data-testid": "scale-label" }, g, formatMetres(len));
+    // north arrow, top right
+    const nx = this.w - 30;
+    const ny = 18;
+    node("polygon", { points: `${nx},${ny} ${nx + 8},${ny + 24} ${nx},${ny + 18} ${nx - 8},${ny + 24}`, class: "north", "data-testid": "north-arrow" }, g);
+    node("text", { x: nx, y: ny + 38, class: "north-label" }, g, "N");
+  }
+}
