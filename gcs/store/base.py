@@ -16,7 +16,8 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from gcs.errors import GCSError, NotFoundError, StoreError
 from gcs.store import engine as engine_mod
-from gcs.store.models import Mission
+from gcs.store.models import Base, Mission
+from gcs.store.rows import to_dict
 
 T = TypeVar("T")
 DB_FILE = "gcs.sqlite"
@@ -86,6 +87,14 @@ class StoreBase:
             except SQLAlchemyError as exc:
                 raise StoreError(f"database error: {getattr(exc, 'orig', None) or exc}") from None
         raise AssertionError("unreachable")
+
+    @staticmethod
+    def _stored(session: Session, row: Base) -> dict[str, Any]:
+        """``row`` as the database now holds it (flushed and read back, so JSON columns are
+        what a later read returns: numpy values as lists, NaN as None...)."""
+        session.flush()
+        session.refresh(row)
+        return to_dict(row)
 
     @staticmethod
     def _mission(session: Session, mission_id: int) -> Mission:

@@ -26,6 +26,7 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
 from gcs.errors import SchemaVersionError, StoreError
+from gcs.store.rows import dumps_json
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 DEFAULT_BUSY_TIMEOUT_MS = 15_000
@@ -38,7 +39,7 @@ def make_engine(url: str, busy_timeout_ms: int = DEFAULT_BUSY_TIMEOUT_MS) -> Eng
     except ArgumentError as exc:
         raise StoreError(f"bad database URL {url!r}: {exc}") from None
     is_sqlite = parsed.get_backend_name() == "sqlite"
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {"json_serializer": dumps_json}
     if is_sqlite:
         database = parsed.database or ""
         if database in ("", ":memory:") or database.startswith("file::memory:"):

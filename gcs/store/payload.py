@@ -45,8 +45,7 @@ class PayloadRecords(StoreBase):
             for key, value in fields.items():
                 setattr(row, key, value)
             row.updated_at = utcnow()
-            s.flush()
-            return to_dict(row)
+            return self._stored(s, row)
 
         return self._run(tx, write=True, retry=True)
 
@@ -86,8 +85,7 @@ class PayloadRecords(StoreBase):
             s.execute(delete(Finding).where(Finding.mission_id == mission_id))
             rows = [Finding(mission_id=mission_id, **f) for f in findings]
             s.add_all(rows)
-            s.flush()
-            return [to_dict(f) for f in rows]
+            return [self._stored(s, f) for f in rows]
 
         return self._run(tx, write=True)
 

@@ -7,6 +7,8 @@ datetimes or such strings.
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import Any
@@ -61,3 +63,39 @@ def check_fields(table: str, fields: dict[str, Any], allowed: Iterable[str]) -> 
 def check_choice(field: str, value: Any, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ValueError(f"{field}: {value!r} is not one of {', '.join(choices)}")
+
+
+def _json_default(value: Any) -> Any:
+    """numpy scalars and arrays, datetimes, sets and tuples-in-disguise to JSON values."""
+    if hasattr(value, "tolist") and callable(value.tolist):  # numpy array or scalar
+        return value.tolist()
+    if isinstance(value, datetime):
+        return iso(parse_time(value, "value"))
+    if isinstance(value, set | frozenset):
+        return sorted(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable: {value!r:.80}")
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if hasattr(value, "tolist") and callable(value.tolist):
+        return _finite(value.tolist())
+    return value
+
+
+def dumps_json(value: Any) -> str:
+    """The JSON text the store keeps for a JSON column.
+
+    numpy values become lists and numbers, datetimes ISO strings; non-finite floats (NaN,
+    ±inf) become null, as JSON has no such numbers (PostgreSQL refuses them, browsers cannot
+    parse them). Anything else that is not JSON raises TypeError.
+    """
+    try:
+        return json.dumps(value, allow_nan=False, default=_json_default)
+    except ValueError:  # a non-finite float somewhere
+        return json.dumps(_finite(value), allow_nan=False, default=_json_default)

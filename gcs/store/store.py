@@ -63,8 +63,7 @@ class Store(PayloadRecords):
                 updated_at=now,
             )
             s.add(mission)
-            s.flush()
-            return to_dict(mission)
+            return self._stored(s, mission)
 
         return self._run(tx, write=True)
 
@@ -100,8 +99,7 @@ class Store(PayloadRecords):
             for key, value in fields.items():
                 setattr(mission, key, value)
             mission.updated_at = utcnow()
-            s.flush()
-            return to_dict(mission)
+            return self._stored(s, mission)
 
         return self._run(tx, write=True)
 
@@ -127,8 +125,7 @@ class Store(PayloadRecords):
                 row = Plan(mission_id=mission_id)
                 s.add(row)
             row.plan, row.geojson, row.created_at = plan, geojson, utcnow()
-            s.flush()
-            return to_dict(row)
+            return self._stored(s, row)
 
         return self._run(tx, write=True)
 
@@ -167,8 +164,7 @@ class Store(PayloadRecords):
             for key, value in fields.items():
                 setattr(row, key, value)
             row.updated_at = utcnow()
-            s.flush()
-            return to_dict(row)
+            return self._stored(s, row)
 
         return self._run(tx, write=True, retry=True)
 
@@ -219,8 +215,7 @@ class Store(PayloadRecords):
                 row.flavour = flavour
             if state is not None:
                 row.last_state = state
-            s.flush()
-            return to_dict(row)
+            return self._stored(s, row)
 
         return self._run(tx, write=True, retry=True)
 
@@ -254,8 +249,7 @@ class Store(PayloadRecords):
             row = Event(time=utcnow(), kind=kind, system=system, mission_id=mission_id)
             row.detail = detail
             s.add(row)
-            s.flush()
-            return to_dict(row)
+            return self._stored(s, row)
 
         return self._run(tx, write=True)
 

@@ -238,3 +238,36 @@ def test_times_are_utc_and_ordered(store):
     when = datetime.fromisoformat(event["time"])
     assert when.utcoffset() == timedelta(0)
     assert before <= when <= datetime.now(UTC) + timedelta(seconds=1)
+
+
+def test_json_columns_keep_numpy_and_drop_non_finite_numbers(store):
+    """What a write returns is what the database holds: numpy values as plain numbers and
+    lists, tuples as lists, NaN/inf as null (JSON has no such numbers)."""
+    import math
+
+    import numpy as np
+
+    scenario = {
+        "ids": np.arange(3),
+        "f32": np.float32(1.5),
+        "i64": np.int64(2**40),
+        "bound": math.inf,
+        "cv": [math.nan, 0.25],
+        "pair": (1, 2),
+        "when": datetime(2026, 12, 13, 16, 0, tzinfo=UTC),
+    }
+    created = store.create_mission("numpy", scenario)
+    expected = {
+        "ids": [0, 1, 2],
+        "f32": 1.5,
+        "i64": 2**40,
+        "bound": None,
+        "cv": [None, 0.25],
+        "pair": [1, 2],
+        "when": "2026-12-13T16:00:00.000Z",
+    }
+    assert created["scenario"] == expected
+    assert store.get_mission(created["id"]) == created
+    json.dumps(created, allow_nan=False)
+    event = store.add_event("x", detail={"v": np.float64(-0.5), "nan": float("nan")})
+    assert event["detail"] == {"v": -0.5, "nan": None} == store.list_events()[-1]["detail"]
