@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "gcs.commands.bench",
     "gcs.commands.comms",
     "gcs.commands.up",
+    "gcs.commands.serve",
 ]
 
 

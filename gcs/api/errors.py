@@ -1,0 +1,76 @@
+"""Errors as HTTP answers: ``{"detail": "message", "field": "..."}``.
+
+:class:`gcs.errors.GCSError` subclasses carry their status (PlanningError 422 with ``field``,
+NotFoundError 404, ConflictError 409, LinkError 503, VehicleTimeout 504, ProtocolError 502);
+request validation is 422 naming the first offending field, with every error under
+``errors``. JSON responses never contain NaN or infinities (they become null)."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+
+from gcs.errors import GCSError, PlanningError
+
+
+def finite(value: Any) -> Any:
+    """``value`` with NaN and infinities replaced by None (JSON has neither)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value
+
+
+class SafeJSONResponse(JSONResponse):
+    def render(self, content: Any) -> bytes:
+        return json.dumps(finite(content), ensure_ascii=False, separators=(",", ":")).encode()
+
+
+def _loc(loc: Any) -> str:
+    return ".".join(str(p) for p in loc)
+
+
+def validation_body(errors: list[dict[str, Any]]) -> dict[str, Any]:
+    simple = [
+        {
+            "field": _loc(e.get("loc", ())),
+            "message": str(e.get("msg", "")),
+            "type": str(e.get("type", "")),
+        }
+        for e in errors
+    ]
+    first = simple[0] if simple else {"field": None, "message": "invalid request"}
+    return {
+        "detail": f"{first['field']}: {first['message']}" if first["field"] else first["message"],
+        "field": first["field"],
+        "errors": simple,
+    }
+
+
+def validation_error(exc: ValidationError, prefix: tuple[str, ...] = ("body",)) -> JSONResponse:
+    errors = [{**e, "loc": (*prefix, *e.get("loc", ()))} for e in exc.errors()]
+    return SafeJSONResponse(validation_body(errors), status_code=422)
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(GCSError)
+    async def gcs_error(request: Request, exc: GCSError) -> JSONResponse:
+        field = exc.field if isinstance(exc, PlanningError) else None
+        message = (
+            super(PlanningError, exc).__str__() if isinstance(exc, PlanningError) else str(exc)
+        )
+        body = {"detail": message, "field": field}
+        return SafeJSONResponse(body, status_code=exc.http_status)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return SafeJSONResponse(validation_body(list(exc.errors())), status_code=422)

@@ -1,0 +1,1 @@
+"""One router per resource; :data:`gcs.api.app.ROUTERS` lists those the app includes."""

@@ -1,0 +1,46 @@
+"""``/api/health`` and ``/api/plants`` (the bundled PV plants)."""
+
+from __future__ import annotations
+
+import asyncio
+from functools import lru_cache
+from typing import Any
+
+from fastapi import APIRouter
+
+from gcs import __version__
+from gcs.api.deps import Svc
+from gcs.scenario_io import list_plants
+
+router = APIRouter(prefix="/api", tags=["service"])
+
+
+@router.get("/health")
+async def health(s: Svc) -> dict[str, Any]:
+    return {
+        "status": "ok",
+        "version": __version__,
+        "schema": s.store.schema_version(),
+        "links": [link.name for link in s.network.links],
+        "vehicles": len(s.network.vehicles),
+    }
+
+
+@lru_cache(maxsize=1)
+def _plants() -> list[dict[str, Any]]:
+    return [
+        {
+            "index": p.index,
+            "name": p.name,
+            "regions": p.n_regions,
+            "lat": p.lat,
+            "lon": p.lon,
+            "area_m2": round(p.area_m2, 1),
+        }
+        for p in list_plants()
+    ]
+
+
+@router.get("/plants")
+async def plants() -> list[dict[str, Any]]:
+    return await asyncio.to_thread(_plants)

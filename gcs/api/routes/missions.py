@@ -1,0 +1,180 @@
+"""``/api/missions``: create (JSON or a multipart file), list, detail, delete, export, and the
+life cycle on the fleet (upload, start, pause, resume, abort)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Literal
+
+from fastapi import APIRouter, Depends, Query, Request, Response
+from pydantic import ValidationError
+from starlette.datastructures import UploadFile
+
+from gcs.api.auth import require_token
+from gcs.api.deps import MissionId, Svc
+from gcs.api.errors import SafeJSONResponse, validation_body, validation_error
+from gcs.api.schemas import MissionCreate, MissionOptions, UploadRequest, inline_schema
+
+router = APIRouter(prefix="/api/missions", tags=["missions"])
+auth = [Depends(require_token)]
+MAX_FILE_BYTES = 20 * 1024 * 1024
+ERRORS: dict[int | str, dict[str, Any]] = {404: {}, 409: {"description": "state conflict"}}
+
+_CREATE_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "application/json": {"schema": inline_schema(MissionCreate)},
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "required": ["file"],
+                    "properties": {
+                        "file": {
+                            "type": "string",
+                            "format": "binary",
+                            "description": "scenario JSON, GeoJSON, KML or KMZ",
+                        },
+                        "options": {"type": "string", "description": "options as JSON text"},
+                        "name": {"type": "string", "maxLength": 200},
+                    },
+                }
+            },
+        },
+    }
+}
+
+
+def _invalid(field: str, message: str) -> SafeJSONResponse:
+    body = validation_body([{"loc": field.split("."), "msg": message, "type": "value_error"}])
+    return SafeJSONResponse(body, status_code=422)
+
+
+async def _form_request(request: Request) -> dict[str, Any] | SafeJSONResponse:
+    form = await request.form(max_files=1, max_fields=10)
+    upload = form.get("file")
+    if not isinstance(upload, UploadFile):
+        return _invalid("body.file", "a multipart request needs a file field with the scenario")
+    data = await upload.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        return _invalid("body.file", f"file larger than {MAX_FILE_BYTES // 2**20} MiB")
+    raw = form.get("options") or "{}"
+    try:
+        options = MissionOptions.model_validate_json(raw if isinstance(raw, str) else "")
+    except ValidationError as exc:
+        return validation_error(exc, ("body", "options"))
+    name = form.get("name")
+    name = name if isinstance(name, str) and name.strip() else None
+    return {"name": name, "file": (upload.filename or "scenario", data), "options": options.plain()}
+
+
+async def _json_request(request: Request) -> dict[str, Any] | SafeJSONResponse:
+    raw = await request.body()
+    try:
+        obj = json.loads(raw or b"null")
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return _invalid("body", f"not valid JSON: {exc}")
+    try:
+        body = MissionCreate.model_validate(obj)
+    except ValidationError as exc:
+        return validation_error(exc)
+    return {
+        "name": body.name,
+        "scenario": body.scenario,
+        "plant": body.plant,
+        "uavs": body.uavs,
+        "options": body.options.plain(),
+    }
+
+
+@router.post(
+    "",
+    status_code=201,
+    dependencies=auth,
+    openapi_extra=_CREATE_BODY,
+    responses={201: {"description": "the mission detail"}, 422: {}},
+)
+async def create_mission(request: Request, s: Svc) -> Any:
+    """Plan a mission from a scenario (JSON/GeoJSON), a bundled plant or a file."""
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if kind == "multipart/form-data":
+        parsed = await _form_request(request)
+    elif kind in ("", "application/json") or kind.endswith("+json"):
+        parsed = await _json_request(request)
+    else:
+        return SafeJSONResponse(
+            {
+                "detail": f"unsupported content type {kind!r}; send application/json or "
+                "multipart/form-data",
+                "field": None,
+            },
+            status_code=415,
+        )
+    if isinstance(parsed, Response):
+        return parsed
+    mission = await s.missions.create(**parsed)
+    return SafeJSONResponse(mission, status_code=201)
+
+
+@router.get("")
+async def list_missions(s: Svc) -> list[dict[str, Any]]:
+    return s.missions.list()
+
+
+@router.get("/{mission_id}", responses=ERRORS)
+async def get_mission(mission_id: MissionId, s: Svc) -> dict[str, Any]:
+    return s.missions.get(mission_id)
+
+
+@router.delete("/{mission_id}", status_code=204, dependencies=auth, responses=ERRORS)
+async def delete_mission(mission_id: MissionId, s: Svc) -> Response:
+    s.missions.delete(mission_id)
+    return Response(status_code=204)
+
+
+@router.get("/{mission_id}/export", responses=ERRORS)
+async def export_mission(
+    mission_id: MissionId,
+    s: Svc,
+    format: Literal["geojson", "plan", "waypoints", "kml"] = Query("geojson"),
+    uav: str | None = Query(None, max_length=100, description="one UAV (plan, waypoints)"),
+) -> Response:
+    content, media, name = s.missions.export(mission_id, format, uav)
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    return Response(content, media_type=media, headers=headers)
+
+
+@router.post(
+    "/{mission_id}/upload", status_code=202, dependencies=auth, responses={**ERRORS, 422: {}}
+)
+async def upload_mission(
+    mission_id: MissionId, s: Svc, body: UploadRequest | None = None
+) -> list[dict[str, Any]]:
+    """Upload every UAV's mission (assignment map or automatic) and verify it."""
+    return s.missions.upload(mission_id, (body.assignments if body else None) or {})
+
+
+@router.get("/{mission_id}/uploads", responses=ERRORS)
+async def uploads(mission_id: MissionId, s: Svc) -> list[dict[str, Any]]:
+    return s.missions.uploads(mission_id)
+
+
+@router.post("/{mission_id}/start", status_code=202, dependencies=auth, responses=ERRORS)
+async def start(mission_id: MissionId, s: Svc) -> dict[str, Any]:
+    return s.missions.start(mission_id)
+
+
+@router.post("/{mission_id}/pause", status_code=202, dependencies=auth, responses=ERRORS)
+async def pause(mission_id: MissionId, s: Svc) -> dict[str, Any]:
+    return await s.missions.pause(mission_id)
+
+
+@router.post("/{mission_id}/resume", status_code=202, dependencies=auth, responses=ERRORS)
+async def resume(mission_id: MissionId, s: Svc) -> dict[str, Any]:
+    return await s.missions.resume(mission_id)
+
+
+@router.post("/{mission_id}/abort", status_code=202, dependencies=auth, responses=ERRORS)
+async def abort(mission_id: MissionId, s: Svc) -> dict[str, Any]:
+    """Abort: RTL for every vehicle of the mission."""
+    return await s.missions.abort(mission_id)

@@ -1,0 +1,62 @@
+"""``WS /api/ws?token=T``: the live feed (contract section 3). The server sends JSON text
+frames: ``hello`` first (vehicles, missions), then ``telemetry`` batches, ``event``,
+``mission`` and whatever extensions publish; a client's ``{"type": "ping"}`` is answered
+``{"type": "pong"}``. A missing token closes with code 4401, a wrong one with 4403 (after
+the handshake, so browsers see the code)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from gcs.api.auth import check
+from gcs.api.errors import finite
+
+router = APIRouter(prefix="/api", tags=["live"])
+
+
+@router.websocket("/ws")
+async def live(websocket: WebSocket) -> None:
+    app = websocket.app
+    status = check(getattr(app.state.settings, "token", None), websocket.query_params.get("token"))
+    await websocket.accept()
+    if status is not None:
+        reason = "missing token: connect to /api/ws?token=T" if status == 401 else "wrong token"
+        await websocket.close(code=4000 + status, reason=reason)
+        return
+    s = app.state.services
+    client = s.hub.connect()
+    try:
+        hello = {"type": "hello", "vehicles": s.fleet.list(), "missions": s.missions.list()}
+        await websocket.send_text(json.dumps(finite(hello)))
+
+        async def send() -> None:
+            while True:
+                msg = await client.next()
+                await websocket.send_text(json.dumps(finite(msg)))
+
+        async def receive() -> None:
+            while True:
+                text = await websocket.receive_text()
+                with contextlib.suppress(ValueError, AttributeError):
+                    if json.loads(text).get("type") == "ping":
+                        client.push({"type": "pong"})
+
+        tasks = [asyncio.create_task(send()), asyncio.create_task(receive())]
+        try:
+            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for task in tasks:
+                task.cancel()
+            for task in tasks:
+                with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, Exception):
+                    await task
+    except WebSocketDisconnect:
+        pass
+    finally:
+        s.hub.disconnect(client)
+        with contextlib.suppress(Exception):
+            await websocket.close()

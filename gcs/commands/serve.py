@@ -1,0 +1,114 @@
+"""``gcs serve``: the GCS service (REST API, WebSocket feed, dashboard) on one asyncio loop
+shared with the MAVLink links and the fleet monitor.
+
+Prints ``GCS ready: http://HOST:PORT/?token=TOKEN`` once it listens; stops cleanly on
+SIGINT/SIGTERM. Bad arguments or settings: one line, exit 2; a port in use or a link that
+cannot be opened: one line, exit 1. Settings not given here come from ``GCS_*`` variables
+(:mod:`gcs.config`)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import socket
+import sys
+from typing import Any, NoReturn
+
+from gcs.errors import LinkError
+
+READY = "GCS ready:"
+
+
+def _bind(host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise LinkError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    sock.set_inheritable(True)
+    return sock
+
+
+async def serve(settings: Any) -> int:
+    import uvicorn
+
+    from gcs.api.app import create_app
+    from gcs.service import Services
+
+    token = settings.ensure_token()
+    sock = _bind(settings.host, settings.port)
+    try:
+        services = await Services.open(settings)
+    except BaseException:
+        sock.close()
+        raise
+    app = create_app(settings, services=services)
+    config = uvicorn.Config(
+        app, log_level="warning", lifespan="on", ws="websockets-sansio", timeout_graceful_shutdown=3
+    )
+    server = uvicorn.Server(config)
+
+    async def announce() -> None:
+        while not server.started:
+            if server.should_exit:
+                return
+            await asyncio.sleep(0.05)
+        host, port = sock.getsockname()[:2]
+        shown = f"[{host}]" if ":" in host else host
+        print(f"{READY} http://{shown}:{port}/?token={token}", flush=True)
+
+    task = asyncio.create_task(announce())
+    try:
+        await server.serve(sockets=[sock])
+    finally:
+        task.cancel()
+        sock.close()
+    print("gcs serve: stopped", file=sys.stderr, flush=True)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from gcs.config import settings_from
+
+    cli = {
+        "host": args.host,
+        "port": args.port,
+        "links": args.link,
+        "db": args.db,
+        "data_dir": args.data_dir,
+        "token": args.token,
+        "telemetry_hz": args.telemetry_hz,
+    }
+    settings = settings_from(cli)
+    return asyncio.run(serve(settings))
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "serve",
+        help="run the GCS service: REST API, live WebSocket feed and dashboard",
+        description=__doc__.split("\n\n")[0],
+    )
+
+    def error(message: str) -> NoReturn:  # one line, no usage dump
+        print(f"gcs serve: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+    p.error = error  # type: ignore[method-assign]
+    p.add_argument("--host", help="HTTP bind address (default 127.0.0.1; GCS_HOST)")
+    p.add_argument("--port", type=int, help="HTTP port (default 8000; GCS_PORT)")
+    p.add_argument(
+        "--link",
+        action="append",
+        metavar="URL",
+        help="MAVLink link URL (udpin:HOST:PORT, tcp:..., serial:DEV:BAUD); repeat "
+        "for more links (default udpin:127.0.0.1:14550; GCS_LINKS)",
+    )
+    p.add_argument("--db", metavar="URL", help="SQLAlchemy URL (default: DATA_DIR/gcs.sqlite)")
+    p.add_argument("--data-dir", metavar="DIR", help="database and files (default ./gcs_data)")
+    p.add_argument("--token", help="API token (default: GCS_TOKEN, else a new random one)")
+    p.add_argument("--telemetry-hz", type=float, help="live telemetry per vehicle, Hz (5)")
+    p.set_defaults(func=_run)

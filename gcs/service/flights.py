@@ -1,0 +1,215 @@
+"""One mission on its vehicles: upload with per-vehicle progress, start, and the follow-up of
+every UAV along its planned route until the mission completed or failed.
+
+Per-UAV assignment dicts (the store's shape): ``state`` queued -> uploading (``sent`` of
+``total`` items) -> verified | failed (``error``), and ``progress`` {``fraction`` of the route
+flown 0..1, ``distance_m`` flown, ``cross_track_m`` the largest deviation from the planned
+path so far, ``status`` pending | flying | complete | failed}. Progress follows every
+GLOBAL_POSITION_INT (:func:`gcs.monitor.flight.track`); the run persists it at most once a
+second and reports changes through ``on_change`` (the service throttles those to clients)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from collections.abc import Callable
+from typing import Any
+
+from gcs.comms import Network
+from gcs.errors import GCSError
+from gcs.geo import LocalFrame
+from gcs.missions import VehicleMission, plan_origin
+from gcs.monitor import Monitor, ops
+from gcs.monitor.flight import Flight, track
+
+log = logging.getLogger(__name__)
+
+TICK_S = 0.2  # completion / link checks
+PERSIST_S = 1.0  # progress writes to the store, at most
+CROSS_TRACK_ALERT_M = 25.0
+
+
+def new_progress(status: str = "pending") -> dict[str, Any]:
+    return {"fraction": 0.0, "distance_m": 0.0, "cross_track_m": 0.0, "status": status}
+
+
+class MissionRun:
+    """``missions``: the UAVs' VehicleMissions; ``assignments``: uav -> assignment dict (kept
+    in step with the store); ``persist(uav)`` writes one assignment, ``on_change()`` tells
+    the service that something changed; ``lost_grace_s``: how long a vehicle may be silent
+    before its flight (and so the mission) fails."""
+
+    def __init__(
+        self,
+        mission_id: int,
+        plan: dict[str, Any],
+        missions: list[VehicleMission],
+        assignments: dict[str, dict[str, Any]],
+        network: Network,
+        monitor: Monitor,
+        persist: Callable[[str], None],
+        on_change: Callable[[], None],
+        lost_grace_s: float = 30.0,
+    ):
+        self.mission_id = mission_id
+        self.frame = LocalFrame(plan_origin(plan))
+        self.missions = {m.uav_id: m for m in missions}
+        self.assignments = assignments
+        self.network, self.monitor = network, monitor
+        self.persist, self.on_change = persist, on_change
+        self.lost_grace_s = lost_grace_s
+        self.flights: dict[str, Flight] = {}
+        self.task: asyncio.Task | None = None
+        self._listeners: list[tuple[Any, Callable[[Any], None]]] = []
+        self._seen_active: set[str] = set()
+        self._silent_since: dict[str, float] = {}
+
+    def system(self, uav: str) -> int:
+        return int(self.assignments[uav]["system"])
+
+    # -- upload -----------------------------------------------------------------------------
+    async def upload(self) -> dict[str, str]:
+        """Upload and verify every UAV's mission; uav -> error of those that failed."""
+        await asyncio.gather(*[self._upload_one(uav) for uav in self.missions])
+        return {u: a["error"] for u, a in self.assignments.items() if a["state"] != "verified"}
+
+    async def _upload_one(self, uav: str) -> None:
+        a, items = self.assignments[uav], self.missions[uav].items
+        a.update(state="uploading", sent=0, total=len(items), error=None)
+        self.persist(uav)
+        self.on_change()
+        last = [0.0]
+
+        def progress(sent: int, total: int) -> None:
+            a["sent"], a["total"] = sent, total
+            now = time.monotonic()
+            if sent == 1 or now - last[0] >= 0.1:  # the first item always shows
+                last[0] = now
+                self.on_change()
+
+        try:
+            vehicle = self.network.vehicles.get(self.system(uav))
+            if vehicle is None:
+                raise GCSError(f"vehicle {self.system(uav)} is not connected")
+            await vehicle.upload_mission(items, verify=True, on_progress=progress)
+            a.update(state="verified", sent=len(items), error=None)
+        except GCSError as exc:
+            a.update(state="failed", error=str(exc))
+        except Exception as exc:  # a bug: the UAV fails with its text, the others go on
+            log.exception("upload of %s failed", uav)
+            a.update(state="failed", error=f"internal error: {type(exc).__name__}: {exc}")
+        self.persist(uav)
+        self.on_change()
+
+    # -- flight -----------------------------------------------------------------------------
+    async def fly(self, start: bool = True) -> str | None:
+        """Start every vehicle (unless ``start`` is False: a run resumed after a restart) and
+        follow them; returns None when all completed, else the reason of the failure."""
+        for uav, m in self.missions.items():
+            f = Flight(uav, None, m)  # type: ignore[arg-type]  # the vehicle is attached below
+            saved = self.assignments[uav].get("progress") or new_progress()
+            f.fraction, f.distance_m = saved.get("fraction", 0.0), saved.get("distance_m", 0.0)
+            f.max_cross_track_m = saved.get("cross_track_m", 0.0)
+            self.flights[uav] = f
+            if not start:
+                f.status, f.started = "flying", time.monotonic()
+                self._seen_active.add(uav)  # it may have finished while we were down
+        try:
+            if start:
+                await asyncio.gather(*[self._start_one(uav) for uav in self.flights])
+            return await self._follow()
+        finally:
+            self.detach()
+
+    async def _start_one(self, uav: str) -> None:
+        f = self.flights[uav]
+        f.vehicle = self.network.vehicles.get(self.system(uav))  # type: ignore[assignment]
+        try:
+            if f.vehicle is None:
+                raise GCSError(f"vehicle {self.system(uav)} is not connected")
+            await ops.start_mission(f.vehicle)
+        except GCSError as exc:
+            f.status, f.error = "failed", f"start: {exc}"
+            return
+        f.status, f.started = "flying", time.monotonic()
+        self._attach(f)
+
+    def _attach(self, f: Flight) -> None:
+        def listen(msg: Any) -> None:
+            if f.status == "flying" and msg.get_type() == "GLOBAL_POSITION_INT":
+                track(f, self.monitor, self.frame, CROSS_TRACK_ALERT_M)
+
+        f.vehicle.listeners.append(listen)
+        self._listeners.append((f.vehicle, listen))
+
+    def detach(self) -> None:
+        for vehicle, listen in self._listeners:
+            with contextlib.suppress(ValueError):
+                vehicle.listeners.remove(listen)
+        self._listeners.clear()
+
+    def _check(self, uav: str, f: Flight, now: float) -> None:
+        system = self.system(uav)
+        if f.vehicle is None and system in self.network.vehicles:  # back after a restart
+            f.vehicle = self.network.vehicles[system]
+            self._attach(f)
+        state = self.monitor.states.get(system)
+        if state is not None and state.mission_state in ("ACTIVE", "PAUSED"):
+            self._seen_active.add(uav)
+        if (
+            state is not None
+            and state.mission_state == "COMPLETE"
+            and (uav in self._seen_active or f.fraction > 0.9)
+        ):
+            f.status, f.ended, f.fraction = "complete", now, 1.0
+            return
+        if f.vehicle is not None and self.network.is_alive(system):
+            self._silent_since.pop(uav, None)
+            return
+        since = self._silent_since.setdefault(uav, now)
+        if now - since > self.lost_grace_s:
+            f.status, f.ended = "failed", now
+            f.error = f"vehicle {system} lost for more than {self.lost_grace_s:g} s"
+
+    def _sync(self, uav: str, f: Flight) -> bool:
+        """Copy the flight's figures into its assignment; True if they changed."""
+        p = {
+            "fraction": round(f.fraction, 4),
+            "distance_m": round(f.distance_m, 1),
+            "cross_track_m": round(f.max_cross_track_m, 2),
+            "status": f.status,
+        }
+        a = self.assignments[uav]
+        changed = p != a.get("progress")
+        a["progress"] = p
+        if f.error and a.get("error") != f.error:
+            a["error"], changed = f.error, True
+        return changed
+
+    async def _follow(self) -> str | None:
+        last_persist = 0.0
+        while True:
+            now = time.monotonic()
+            for uav, f in self.flights.items():
+                if f.status == "flying":
+                    self._check(uav, f, now)
+            changed = [uav for uav, f in self.flights.items() if self._sync(uav, f)]
+            ended = all(f.status != "flying" for f in self.flights.values())
+            failed = [u for u, f in self.flights.items() if f.status == "failed"]
+            if changed:
+                self.on_change()
+            if ended or failed or (changed and now - last_persist >= PERSIST_S):
+                for uav in self.flights:
+                    self.persist(uav)
+                last_persist = now
+            if failed:
+                return "; ".join(f"{u}: {self.flights[u].error}" for u in failed)
+            if ended:
+                return None
+            await asyncio.sleep(TICK_S)
+
+    def progress(self) -> float:
+        values = [a.get("progress", {}).get("fraction", 0.0) for a in self.assignments.values()]
+        return sum(values) / len(values) if values else 0.0

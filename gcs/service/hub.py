@@ -1,0 +1,66 @@
+"""Fan-out of server messages (dicts, sent as JSON text frames) to every connected client.
+
+Each client has a bounded outbox: a slow client never stalls the others or the publisher.
+When its outbox is full, the oldest ``telemetry`` message is dropped first (a newer one
+follows anyway), then the oldest message of any kind; ``dropped`` counts them."""
+
+from __future__ import annotations
+
+import asyncio
+from collections import deque
+from typing import Any
+
+OUTBOX_SIZE = 256  # messages per client
+
+
+class Client:
+    def __init__(self, size: int = OUTBOX_SIZE):
+        self.size = size
+        self.outbox: deque[dict[str, Any]] = deque()
+        self.dropped = 0
+        self._ready = asyncio.Event()
+        self.closed = False
+
+    def push(self, msg: dict[str, Any]) -> None:
+        if self.closed:
+            return
+        if len(self.outbox) >= self.size:
+            for i, old in enumerate(self.outbox):
+                if old.get("type") == "telemetry":
+                    del self.outbox[i]
+                    break
+            else:
+                self.outbox.popleft()
+            self.dropped += 1
+        self.outbox.append(msg)
+        self._ready.set()
+
+    async def next(self) -> dict[str, Any]:
+        """The oldest message of the outbox, waiting for one."""
+        while not self.outbox:
+            self._ready.clear()
+            await self._ready.wait()
+        return self.outbox.popleft()
+
+    def close(self) -> None:
+        self.closed = True
+        self.outbox.clear()
+
+
+class Hub:
+    def __init__(self) -> None:
+        self.clients: set[Client] = set()
+
+    def connect(self, size: int = OUTBOX_SIZE) -> Client:
+        client = Client(size)
+        self.clients.add(client)
+        return client
+
+    def disconnect(self, client: Client) -> None:
+        client.close()
+        self.clients.discard(client)
+
+    def publish(self, msg: dict[str, Any]) -> None:
+        """Queue ``msg`` for every client (never blocks)."""
+        for client in list(self.clients):
+            client.push(msg)

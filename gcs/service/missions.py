@@ -1,0 +1,322 @@
+"""Missions on the fleet: upload (automatic or mapped assignment), start, pause, resume,
+abort, and the follow-up of flying missions (also after a restart) with :class:`MissionRun`.
+
+Status: planning -> planned -> uploading -> uploaded | failed -> flying <-> paused ->
+completed | aborted | failed (see :mod:`gcs.service.records` for how changes are kept and
+told)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from typing import Any
+
+from gcs.errors import ConflictError, GCSError, PlanningError
+from gcs.missions import MissionOptions, plan_missions
+from gcs.monitor import ops
+from gcs.service.common import iso
+from gcs.service.events import EventService
+from gcs.service.fleet import FleetService
+from gcs.service.flights import MissionRun, new_progress
+from gcs.service.hub import Hub
+from gcs.service.records import MissionRecords
+
+log = logging.getLogger(__name__)
+
+UPLOADABLE = ("planned", "uploaded", "failed", "aborted", "completed")
+ABORTABLE = ("uploaded", "flying", "paused", "failed")
+
+
+class MissionService(MissionRecords):
+    def __init__(
+        self,
+        store: Any,
+        fleet: FleetService,
+        events: EventService,
+        hub: Hub,
+        lost_grace_s: float = 30.0,
+    ):
+        super().__init__(store, fleet, events, hub)
+        self.lost_grace_s = lost_grace_s  # silence after which a flying vehicle fails
+        # payload hook: mission dict -> CameraHook for plan_missions (None: no camera items)
+        self.camera_hook: Any = None
+
+    # -- the fleet ----------------------------------------------------------------------------
+    def _busy(self, system: int, mission_id: int) -> int | None:
+        owner = self.mission_of(system)
+        return owner[0] if owner and owner[0] != mission_id else None
+
+    def _assign(self, mission_id: int, uav_ids: list[str], mapping: dict[str, int]) -> dict:
+        for uav, system in mapping.items():
+            if uav not in uav_ids:
+                raise PlanningError(
+                    f"{uav!r} is not a UAV of this mission (it has {', '.join(uav_ids)})",
+                    f"assignments.{uav}",
+                )
+            if system not in self.network.vehicles:
+                seen = ", ".join(map(str, sorted(self.network.vehicles))) or "none"
+                raise ConflictError(f"{uav}: vehicle {system} is not connected (seen: {seen})")
+            if (other := self._busy(system, mission_id)) is not None:
+                raise ConflictError(f"{uav}: vehicle {system} is busy with mission {other}")
+        if len(set(mapping.values())) != len(mapping):
+            raise PlanningError("one vehicle is mapped to two UAVs", "assignments")
+        out = {u: s for u, s in mapping.items() if u in uav_ids}
+        free = [
+            s
+            for s in sorted(self.network.vehicles)
+            if s not in out.values()
+            and self.network.is_alive(s)
+            and self._busy(s, mission_id) is None
+        ]
+        missing = [u for u in uav_ids if u not in out]
+        if len(free) < len(missing):
+            busy = {s: self._busy(s, mission_id) for s in self.network.vehicles}
+            busy_text = ", ".join(f"{s} (mission {m})" for s, m in busy.items() if m) or "none"
+            raise ConflictError(
+                f"mission {mission_id} needs {len(missing)} more free vehicle(s) for "
+                f"{', '.join(missing)}; free: {len(free)}, busy: {busy_text}"
+            )
+        out.update(zip(missing, free, strict=False))
+        return out
+
+    def _run(self, m: dict[str, Any], systems: dict[str, int] | None = None) -> MissionRun:
+        """A run of mission ``m`` on ``systems`` (uav -> system; default: the stored ones)."""
+        stored = self.store.get_plan(m["id"])
+        if stored is None:
+            raise ConflictError(f"mission {m['id']} has no plan")
+        rows = {a["uav"]: a for a in self.store.list_assignments(m["id"])}
+        if systems is None:
+            systems = {u: a["system"] for u, a in rows.items()}
+        flavours = {}
+        for uav, system in systems.items():
+            vehicle = self.network.vehicles.get(system)
+            flavours[uav] = vehicle.flavour if vehicle else rows.get(uav, {}).get("flavour")
+        opts = m.get("options") or {}
+        options = MissionOptions(
+            altitude=opts.get("altitude", 20.0),
+            layer_step=opts.get("layer_step", 5.0),
+            speed=opts.get("speed", 5.0),
+        )
+        hook = self.camera_hook(m) if self.camera_hook else None
+        plan = stored["plan"]
+        flying = {str(u["id"]) for u in plan["uavs"] if u.get("waypoints")} & set(systems)
+        sub = plan | {
+            "uavs": [u if str(u["id"]) in flying else {**u, "waypoints": []} for u in plan["uavs"]]
+        }
+        missions = plan_missions(
+            sub, {u: flavours[u] or "ardupilot" for u in systems}, options, hook
+        )
+        assignments = {}
+        for mission in missions:
+            row = rows.get(mission.uav_id, {})
+            assignments[mission.uav_id] = {
+                "uav": mission.uav_id,
+                "system": systems[mission.uav_id],
+                "flavour": flavours[mission.uav_id],
+                "state": row.get("state", "queued"),
+                "sent": row.get("sent", 0),
+                "total": len(mission.items),
+                "error": row.get("error"),
+                "progress": row.get("progress") or new_progress(),
+            }
+        mid = m["id"]
+        return MissionRun(
+            mid,
+            plan,
+            missions,
+            assignments,
+            self.network,
+            self.monitor,
+            persist=lambda uav: self._persist(mid, uav),
+            on_change=lambda: self.notify(mid, force=False),
+            lost_grace_s=self.lost_grace_s,
+        )
+
+    def _persist(self, mission_id: int, uav: str) -> None:
+        run = self.runs.get(mission_id)
+        if run is None:
+            return
+        a = run.assignments[uav]
+        fields = ("system", "flavour", "state", "sent", "total", "error", "progress")
+        self.store.set_assignment(mission_id, uav, **{k: a[k] for k in fields})
+
+    def _launch(self, run: MissionRun, coro: Any) -> None:
+        self.runs[run.mission_id] = run
+        run.task = asyncio.create_task(coro, name=f"mission-{run.mission_id}")
+
+    # -- life cycle ----------------------------------------------------------------------------
+    def upload(self, mission_id: int, mapping: dict[str, int] | None = None) -> list[dict]:
+        m = self._row(mission_id)
+        if m["status"] not in UPLOADABLE:
+            raise ConflictError(f"mission {mission_id} is {m['status']}; cannot upload it now")
+        stored = self.store.get_plan(mission_id) or {}
+        uav_ids = [
+            str(u["id"]) for u in (stored.get("plan") or {}).get("uavs", []) if u.get("waypoints")
+        ]
+        systems = self._assign(mission_id, uav_ids, dict(mapping or {}))
+        run = self._run(m, systems)
+        for a in run.assignments.values():
+            a.update(state="queued", sent=0, error=None, progress=new_progress())
+        self.runs[mission_id] = run
+        for uav in run.assignments:
+            self._persist(mission_id, uav)
+        self._set_status(
+            mission_id, "uploading", "mission_upload", error=None, started_at=None, ended_at=None
+        )
+        self._launch(run, self._upload(run))
+        return self.uploads(mission_id)
+
+    async def _upload(self, run: MissionRun) -> None:
+        mid = run.mission_id
+        try:
+            failed = await run.upload()
+        except Exception as exc:  # a bug: the mission fails with its text
+            log.exception("upload of mission %s", mid)
+            failed = {"*": f"internal error: {type(exc).__name__}: {exc}"}
+        self.runs.pop(mid, None)
+        if failed:
+            error = "; ".join(f"{u}: {e}" for u, e in failed.items())
+            self._set_status(mid, "failed", "mission_upload_failed", error=error)
+        else:
+            self._set_status(mid, "uploaded", "mission_uploaded")
+
+    def start(self, mission_id: int) -> dict[str, Any]:
+        m = self._row(mission_id)
+        if m["status"] != "uploaded":
+            raise ConflictError(f"mission {mission_id} is {m['status']}; start needs it uploaded")
+        run = self._run(m)
+        for uav, a in run.assignments.items():
+            if a["system"] not in self.network.vehicles:
+                raise ConflictError(f"{uav}: vehicle {a['system']} is not connected")
+            a["progress"] = new_progress()
+        self.runs[mission_id] = run
+        self._set_status(
+            mission_id,
+            "flying",
+            "mission_started",
+            started_at=iso(time.time()),
+            ended_at=None,
+            error=None,
+        )
+        self._launch(run, self._fly(run, start=True))
+        return self.get(mission_id)
+
+    async def _fly(self, run: MissionRun, start: bool) -> None:
+        mid = run.mission_id
+        try:
+            error = await run.fly(start=start)
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:
+            log.exception("mission %s", mid)
+            error = f"internal error: {type(exc).__name__}: {exc}"
+        if self.runs.get(mid) is not run:
+            return  # aborted meanwhile
+        self.runs.pop(mid, None)
+        now = iso(time.time())
+        if error is None:
+            self._set_status(mid, "completed", "mission_completed", ended_at=now)
+        else:
+            self._set_status(mid, "failed", "mission_failed", error=error, ended_at=now)
+
+    async def _each(self, mission_id: int, op: Any) -> dict[int, str | None]:
+        """``op`` on every vehicle of the mission; raises the first error if all failed."""
+        systems = [a["system"] for a in self._assignments(mission_id)]
+        vehicles = [self.network.vehicles[s] for s in systems if s in self.network.vehicles]
+        if not vehicles:
+            raise ConflictError(f"no vehicle of mission {mission_id} is connected")
+        errors: list[GCSError] = []
+
+        async def one(v: Any) -> str | None:
+            try:
+                await op(v)
+            except GCSError as exc:
+                errors.append(exc)
+                return str(exc)
+            return None
+
+        results = await asyncio.gather(*[one(v) for v in vehicles])
+        if len(errors) == len(vehicles):
+            raise errors[0]
+        return {v.system: r for v, r in zip(vehicles, results, strict=True)}
+
+    async def _command(
+        self,
+        mission_id: int,
+        allowed: tuple[str, ...],
+        status: str,
+        event: str,
+        op: Any,
+        **fields: Any,
+    ) -> dict[str, Any]:
+        m = self._row(mission_id)
+        if m["status"] not in allowed:
+            what = event.removeprefix("mission_").removesuffix("ed").removesuffix("d")
+            raise ConflictError(
+                f"mission {mission_id} is {m['status']}; {what} needs it {' or '.join(allowed)}"
+            )
+        results = await self._each(mission_id, op)
+        if any(results.values()):
+            self.events.record(
+                f"{event}_partial",
+                mission_id=mission_id,
+                detail={str(s): e for s, e in results.items() if e},
+            )
+        if status == "aborted":
+            run = self.runs.pop(mission_id, None)
+            if run is not None and run.task is not None:
+                run.task.cancel()
+                run.detach()
+        self._set_status(mission_id, status, event, **fields)
+        return self.get(mission_id)
+
+    async def pause(self, mission_id: int) -> dict[str, Any]:
+        return await self._command(mission_id, ("flying",), "paused", "mission_paused", ops.pause)
+
+    async def resume(self, mission_id: int) -> dict[str, Any]:
+        return await self._command(mission_id, ("paused",), "flying", "mission_resumed", ops.resume)
+
+    async def abort(self, mission_id: int) -> dict[str, Any]:
+        return await self._command(
+            mission_id,
+            ABORTABLE,
+            "aborted",
+            "mission_aborted",
+            ops.return_to_launch,
+            ended_at=iso(time.time()),
+        )
+
+    # -- restart -------------------------------------------------------------------------------
+    def recover(self) -> None:
+        """After a restart: interrupted plannings and uploads fail; flying and paused
+        missions are followed again as their vehicles come back."""
+        for m in self.store.list_missions():
+            if m["status"] in ("planning", "uploading"):
+                for a in self.store.list_assignments(m["id"]):
+                    if a["state"] in ("queued", "uploading"):
+                        self.store.set_assignment(
+                            m["id"], a["uav"], state="failed", error="interrupted by a restart"
+                        )
+                self._set_status(
+                    m["id"], "failed", "mission_failed", error="interrupted by a restart"
+                )
+            elif m["status"] in ("flying", "paused"):
+                try:
+                    run = self._run(m)
+                except GCSError as exc:
+                    self._set_status(m["id"], "failed", "mission_failed", error=str(exc))
+                    continue
+                self.events.record("mission_tracking_resumed", mission_id=m["id"])
+                self._launch(run, self._fly(run, start=False))
+
+    async def close(self) -> None:
+        for run in list(self.runs.values()):
+            if run.task is not None:
+                run.task.cancel()
+        for run in list(self.runs.values()):
+            if run.task is not None:
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await run.task
+            run.detach()

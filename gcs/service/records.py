@@ -1,0 +1,216 @@
+"""Missions as records: create (validated, planned in a worker thread), list, detail,
+delete, export, and the notifications of their changes. The fleet side of the life cycle is
+:class:`gcs.service.missions.MissionService`, built on this class.
+
+A change is committed to the store before the call returns (so before the API answers),
+logged as an event and pushed to WebSocket clients as ``{"type": "mission", "mission": {id,
+status, error, progress, assignments}}`` (progress changes at most every NOTIFY_S seconds)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import io
+import time
+import zipfile
+from typing import Any
+
+from gcs import export
+from gcs.errors import ConflictError
+from gcs.planning.planner import plan as make_plan
+from gcs.service.common import NotFound, jsonable
+from gcs.service.events import EventService
+from gcs.service.fleet import FleetService
+from gcs.service.flights import MissionRun, new_progress
+from gcs.service.hub import Hub
+from gcs.service.scenarios import (
+    load_request,
+    plan_from_dict,
+    scenario_from_dict,
+    scenario_to_dict,
+    summary,
+)
+
+GEOJSON = "application/geo+json"
+KML = "application/vnd.google-earth.kml+xml"
+NOTIFY_S = 0.5  # mission messages for progress, at most
+
+
+class MissionRecords:
+    def __init__(self, store: Any, fleet: FleetService, events: EventService, hub: Hub):
+        self.store, self.fleet, self.events, self.hub = store, fleet, events, hub
+        self.network, self.monitor = fleet.network, fleet.monitor
+        self.runs: dict[int, MissionRun] = {}  # missions being uploaded or flown
+        self._notified: dict[int, float] = {}
+        self._pending: set[int] = set()
+        fleet.mission_of = self.mission_of
+
+    # -- reading ----------------------------------------------------------------------------
+    def _row(self, mission_id: int) -> dict[str, Any]:
+        m = self.store.get_mission(mission_id)
+        if m is None:
+            raise NotFound(f"no mission {mission_id}")
+        return m
+
+    def _assignments(self, mission_id: int) -> list[dict[str, Any]]:
+        run = self.runs.get(mission_id)
+        rows = list(run.assignments.values()) if run else self.store.list_assignments(mission_id)
+        keys = ("uav", "system", "flavour", "state", "sent", "total", "error", "progress")
+        return [
+            {k: a.get(k) for k in keys} | {"progress": a.get("progress") or new_progress()}
+            for a in rows
+        ]
+
+    @staticmethod
+    def _progress(status: str, assignments: list[dict[str, Any]]) -> float:
+        if status == "completed":
+            return 1.0
+        values = [a["progress"].get("fraction", 0.0) for a in assignments]
+        return round(sum(values) / len(values), 4) if values else 0.0
+
+    def get(self, mission_id: int) -> dict[str, Any]:
+        m = self._row(mission_id)
+        plan = self.store.get_plan(mission_id) or {}
+        assignments = self._assignments(mission_id)
+        keys = (
+            "id",
+            "name",
+            "status",
+            "error",
+            "created_at",
+            "updated_at",
+            "started_at",
+            "ended_at",
+            "options",
+            "scenario",
+        )
+        return {k: m.get(k) for k in keys} | {
+            "plan": plan.get("plan"),
+            "geojson": plan.get("geojson"),
+            "assignments": assignments,
+            "progress": self._progress(m["status"], assignments),
+        }
+
+    def list(self) -> list[dict[str, Any]]:
+        out = []
+        for m in self.store.list_missions():
+            plan = self.store.get_plan(m["id"]) or {}
+            assignments = self._assignments(m["id"])
+            out.append(
+                {k: m.get(k) for k in ("id", "name", "status", "created_at", "updated_at")}
+                | {
+                    "progress": self._progress(m["status"], assignments),
+                    "summary": summary(plan.get("plan")),
+                }
+            )
+        return out
+
+    def uploads(self, mission_id: int) -> list[dict[str, Any]]:
+        self._row(mission_id)
+        keys = ("uav", "system", "state", "sent", "total", "error")
+        return [{k: a[k] for k in keys} for a in self._assignments(mission_id)]
+
+    def brief(self, mission_id: int) -> dict[str, Any]:
+        """The WebSocket form: id, status, progress, assignments."""
+        m = self._row(mission_id)
+        assignments = self._assignments(mission_id)
+        return {
+            "id": mission_id,
+            "status": m["status"],
+            "error": m.get("error"),
+            "progress": self._progress(m["status"], assignments),
+            "assignments": assignments,
+        }
+
+    def mission_of(self, system: int) -> tuple[int, str] | None:
+        """(mission id, uav) of the active mission that ``system`` flies, if any."""
+        for mid, run in self.runs.items():
+            for uav, a in run.assignments.items():
+                if a.get("system") == system:
+                    return mid, uav
+        a = self.store.active_assignment(system)
+        return (a["mission_id"], a["uav"]) if a else None
+
+    # -- notifications ------------------------------------------------------------------------
+    def notify(self, mission_id: int, force: bool = True) -> None:
+        """Push the mission's brief now (``force``), or at most every NOTIFY_S seconds."""
+        now = time.monotonic()
+        if not force and now - self._notified.get(mission_id, 0.0) < NOTIFY_S:
+            if mission_id not in self._pending:  # the latest figures follow shortly
+                self._pending.add(mission_id)
+                asyncio.get_running_loop().call_later(NOTIFY_S, self._flush, mission_id)
+            return
+        self._notified[mission_id] = now
+        with contextlib.suppress(NotFound):
+            self.hub.publish({"type": "mission", "mission": self.brief(mission_id)})
+
+    def _flush(self, mission_id: int) -> None:
+        self._pending.discard(mission_id)
+        self.notify(mission_id)
+
+    def _set_status(self, mission_id: int, status: str, event: str, **fields: Any) -> dict:
+        m = self.store.update_mission(mission_id, status=status, **fields)
+        detail = {"status": status} | {k: v for k, v in fields.items() if k == "error" and v}
+        self.events.record(event, mission_id=mission_id, detail=detail)
+        self.notify(mission_id)
+        return m
+
+    # -- create, delete, export ----------------------------------------------------------------
+    async def create(self, name: str | None = None, **request: Any) -> dict[str, Any]:
+        """Validate, plan (in a worker thread) and store a mission; returns its detail."""
+
+        def work() -> tuple[Any, ...]:
+            sc, opts = load_request(**request)
+            plan = make_plan(sc)
+            geojson = export.to_geojson(
+                plan, sc, altitude=opts["altitude"], altitude_step=opts["layer_step"]
+            )
+            return sc, opts, plan, geojson
+
+        sc, opts, plan, geojson = await asyncio.to_thread(work)
+        if not name:
+            file = request.get("file")
+            name = (file[0] if file else None) or (
+                f"plant {request['plant']}" if request.get("plant") is not None else "mission"
+            )
+        m = self.store.create_mission(str(name)[:200], scenario_to_dict(sc), jsonable(opts))
+        self.store.save_plan(m["id"], jsonable(plan.to_dict()), jsonable(geojson))
+        self._set_status(m["id"], "planned", "mission_created")
+        return self.get(m["id"])
+
+    def delete(self, mission_id: int) -> None:
+        m = self._row(mission_id)
+        if m["status"] in ("uploading", "flying", "paused"):
+            raise ConflictError(f"mission {mission_id} is {m['status']}; abort it first")
+        self.store.delete_mission(mission_id)
+        self.events.record(
+            "mission_deleted", mission_id=None, detail={"mission": mission_id, "name": m["name"]}
+        )
+
+    def export(self, mission_id: int, fmt: str, uav: str | None = None) -> tuple[bytes, str, str]:
+        """(content, media type, file name) of the mission's plan in ``fmt``."""
+        m = self._row(mission_id)
+        stored = self.store.get_plan(mission_id)
+        if stored is None:
+            raise ConflictError(f"mission {mission_id} has no plan")
+        plan, sc = plan_from_dict(stored["plan"]), scenario_from_dict(m["scenario"])
+        opts = m.get("options") or {}
+        alt = {"altitude": opts.get("altitude", 20.0), "altitude_step": opts.get("layer_step", 5.0)}
+        content = export.export(plan, fmt, sc, **alt)
+        base = f"mission-{mission_id}"
+        if isinstance(content, str):
+            media = (
+                "application/vnd.google-earth.kml+xml" if fmt == "kml" else "application/geo+json"
+            )
+            return content.encode(), media, f"{base}.{fmt}"
+        if uav is not None:
+            name = f"{uav}{export.PER_UAV[fmt]}"
+            if name not in content:
+                raise NotFound(f"mission {mission_id} has no UAV {uav!r} with waypoints")
+            media = "application/json" if fmt == "plan" else "text/plain"
+            return content[name].encode(), media, name
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, text in content.items():
+                z.writestr(name, text)
+        return buf.getvalue(), "application/zip", f"{base}-{fmt}.zip"
