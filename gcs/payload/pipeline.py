@@ -1,0 +1,234 @@
+"""Processing of a mission's images: per image footprint and detections, per mission inspected
+fraction, findings and the report.
+
+Per downloaded image (:meth:`Pipeline.process`, the collector's ``on_downloaded``): the image is
+read, its ground footprint computed from the capture pose (:func:`gcs.payload.georef.footprint`),
+its warm blobs found (:func:`gcs.payload.detect.detect`) and placed on the ground (pixel ->
+WGS84); the row gets ``footprint`` (a closed lon/lat ring) and ``analysis`` (``detections``:
+:class:`~gcs.payload.detect.Detection` dicts with the ground centroid in ``extra.lat/lon``,
+``gsd_m``, ``timing_ms`` of each step, ``camera``: the model's fields). The CPU work runs in a
+worker thread (``asyncio.to_thread``) so the event loop keeps serving MAVLink and HTTP.
+
+Per mission (:meth:`Pipeline.finish`): the footprints give the inspected fraction and the gaps
+of every region (:mod:`gcs.payload.inspected`), the detections are merged across images into
+findings (:mod:`gcs.payload.findings`) stored with ``Store.replace_findings``, and the report
+documents are built (:mod:`gcs.payload.report`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.errors import GCSError
+from gcs.geo import LocalFrame
+from gcs.payload.camera import Camera, camera_from
+from gcs.payload.detect import DetectParams, detect, load_image
+from gcs.payload.findings import build_findings
+from gcs.payload.georef import footprint, pixel_to_ground
+
+DEFAULT_PARAMS = DetectParams()
+
+
+def camera_of(row: dict[str, Any], meta: dict[str, Any], default: Camera | None) -> Camera:
+    """The camera of an image: ``default`` (CAMERA_INFORMATION or the mission's preset), else
+    the PNG's own ``capture.camera`` metadata (resolution, sensor_mm, focal_mm)."""
+    if default is not None:
+        return default
+    cam = meta.get("camera") or {}
+    try:
+        (w, h), (sw, sh) = cam["resolution"], cam["sensor_mm"]
+        return camera_from(
+            {"name": "from image", "width_px": w, "height_px": h, "sensor_w_mm": sw,
+             "sensor_h_mm": sh, "focal_mm": cam["focal_mm"]}
+        )  # fmt: skip
+    except (KeyError, TypeError, ValueError) as exc:
+        raise GCSError(
+            f"capture {row.get('system')}/{row.get('image_index')}: no camera model (no "
+            "CAMERA_INFORMATION, no camera option, no camera metadata in the image)"
+        ) from exc
+
+
+def analyse_image(
+    path: str | Path,
+    row: dict[str, Any],
+    camera: Camera | None = None,
+    params: DetectParams = DEFAULT_PARAMS,
+    frame: LocalFrame | None = None,
+) -> dict[str, Any]:
+    """Footprint and detections of one image (CPU, blocking). ``row`` is the capture row
+    (``lat``, ``lon`` deg, ``relative_alt`` m above home, ``q``). Returns ``{"footprint":
+    ring, "analysis": {...}}``; each detection carries its ground ``lat``/``lon``."""
+    t0 = time.perf_counter()
+    image, meta = load_image(path)
+    t1 = time.perf_counter()
+    cam = camera_of(row, meta, camera)
+    if image.shape != (cam.height_px, cam.width_px):
+        raise GCSError(
+            f"image {path} is {image.shape[1]}x{image.shape[0]} px but the camera "
+            f"{cam.name!r} has {cam.width_px}x{cam.height_px}"
+        )
+    q, lat, lon, rel = row["q"], row["lat"], row["lon"], row["relative_alt"]
+    ring = footprint(cam, q, lat, lon, rel, frame=frame)
+    gsd = _gsd(cam, q, rel)
+    t2 = time.perf_counter()
+    found = detect(image, gsd_m=gsd, params=params)
+    t3 = time.perf_counter()
+    detections = []
+    if found:
+        us = np.array([d.u for d in found])
+        vs = np.array([d.v for d in found])
+        glat, glon = pixel_to_ground(cam, q, lat, lon, rel, us, vs, frame=frame)
+        for d, a, b in zip(found, np.atleast_1d(glat), np.atleast_1d(glon), strict=True):
+            d.extra.update(lat=float(a), lon=float(b))  # the centroid on the ground, degrees
+            detections.append(d.to_dict())
+    t4 = time.perf_counter()
+    timing = {
+        "load": (t1 - t0) * 1e3, "georef": (t2 - t1 + t4 - t3) * 1e3,
+        "detect": (t3 - t2) * 1e3, "total": (t4 - t0) * 1e3,
+    }  # fmt: skip
+    analysis = {
+        "detections": detections,
+        "gsd_m": gsd,
+        "size_px": [cam.width_px, cam.height_px],
+        "camera": cam.to_dict(),
+        "background_k": float(np.median(image[::4, ::4])),
+        "timing_ms": {k: round(v, 3) for k, v in timing.items()},
+    }
+    return {"footprint": [list(p) for p in ring], "analysis": analysis}
+
+
+def _gsd(cam: Camera, q: Any, rel_alt: float) -> float:
+    """Ground sample distance at the image centre, metres per pixel (slant range / f_px)."""
+    from gcs.payload.georef import rotation_matrix
+
+    axis = rotation_matrix(q) @ np.array([1.0, 0.0, 0.0])
+    down = float(axis[2])
+    if down <= 1e-6:
+        return cam.gsd(max(rel_alt, 1e-3))
+    return (rel_alt / down) / cam.focal_px if rel_alt > 0 else math.nan
+
+
+class Pipeline:
+    """Processes one mission's images as they are downloaded, then the mission as a whole.
+
+    ``camera`` is the mission's camera model, or a callable ``camera(system) -> Camera | None``
+    (from each vehicle's CAMERA_INFORMATION); None falls back to the image's metadata.
+    ``on_processed(row)`` is called after each image's row is stored (push to clients)."""
+
+    def __init__(
+        self,
+        store: Any,
+        mission_id: int,
+        camera: Camera | Callable[[int], Camera | None] | None = None,
+        *,
+        params: DetectParams = DEFAULT_PARAMS,
+        frame: LocalFrame | None = None,
+        on_processed: Callable[[dict[str, Any]], Any] | None = None,
+    ):
+        self.store, self.mission_id = store, mission_id
+        self.camera, self.params, self.frame = camera, params, frame
+        self.on_processed = on_processed
+        self.timings_ms: list[dict[str, float]] = []  # per image, as analysed
+        self.errors: list[str] = []
+
+    def _camera(self, system: int) -> Camera | None:
+        if self.camera is None or isinstance(self.camera, Camera):
+            return self.camera
+        return self.camera(system)
+
+    async def process(self, row: dict[str, Any]) -> dict[str, Any] | None:
+        """Analyse a downloaded capture row and store footprint and analysis; None (and the
+        reason in ``errors`` and the row's ``error``) when the image cannot be analysed."""
+        system, index = row["system"], row["image_index"]
+        try:
+            out = await asyncio.to_thread(
+                analyse_image, row["file_path"], row, self._camera(system), self.params, self.frame
+            )
+        except GCSError as exc:
+            message = f"capture {system}/{index}: {exc}"
+            self.errors.append(message)
+            await asyncio.to_thread(
+                self.store.upsert_capture, self.mission_id, system, index, error=str(exc)
+            )
+            return None
+        self.timings_ms.append(out["analysis"]["timing_ms"])
+        stored = await asyncio.to_thread(
+            self.store.upsert_capture, self.mission_id, system, index, **out
+        )
+        if self.on_processed is not None:
+            self.on_processed(stored)
+        return stored
+
+
+def cameras_of(rows: list[dict[str, Any]], default: Camera | None = None) -> dict[int, Camera]:
+    """system -> Camera, from the model each analysis recorded (else ``default``)."""
+    out: dict[int, Camera] = {}
+    for r in rows:
+        cam = (r.get("analysis") or {}).get("camera")
+        if r["system"] not in out and isinstance(cam, dict):
+            with contextlib.suppress(GCSError, TypeError):
+                out[r["system"]] = camera_from({k: v for k, v in cam.items()})
+    for r in rows:
+        if r["system"] not in out and default is not None:
+            out[r["system"]] = default
+    return out
+
+
+def timing_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Median / p95 / max per-image processing time (ms) of the analysed rows."""
+    totals = [
+        r["analysis"]["timing_ms"]["total"]
+        for r in rows
+        if (r.get("analysis") or {}).get("timing_ms")
+    ]
+    if not totals:
+        return {"images": 0, "median_ms": None, "p95_ms": None, "max_ms": None}
+    arr = np.asarray(totals)
+    return {
+        "images": len(totals), "median_ms": round(float(np.median(arr)), 3),
+        "p95_ms": round(float(np.percentile(arr, 95)), 3), "max_ms": round(float(arr.max()), 3),
+    }  # fmt: skip
+
+
+def mission_findings(
+    rows: list[dict[str, Any]], regions: dict[str, Any], default: Camera | None = None
+) -> list[dict[str, Any]]:
+    """Findings (finding dicts of the store) of a mission's analysed capture rows (CPU)."""
+    analysed = [r for r in rows if r.get("analysis") and r.get("lat") is not None]
+    cams = cameras_of(analysed, default)
+    usable = [r for r in analysed if r["system"] in cams]
+    return build_findings(usable, cams, regions=regions or None)
+
+
+async def finish_mission(
+    store: Any,
+    mission_id: int,
+    regions: dict[str, Any],
+    pipeline: Pipeline | None = None,
+) -> dict[str, Any]:
+    """Per mission, once its images are analysed: findings (stored with
+    ``Store.replace_findings``) and the summary figures. Returns ``{"findings": [...],
+    "summary": {...}}``."""
+    rows = await asyncio.to_thread(store.list_captures, mission_id)
+    default = None
+    if pipeline is not None and isinstance(pipeline.camera, Camera):
+        default = pipeline.camera
+    t0 = time.perf_counter()
+    found = await asyncio.to_thread(mission_findings, rows, regions, default)
+    stored = await asyncio.to_thread(store.replace_findings, mission_id, found)
+    states = {s: sum(r["state"] == s for r in rows) for s in ("reported", "downloaded", "failed")}
+    summary = {
+        "captures": len(rows), **states,
+        "analysed": sum(1 for r in rows if r.get("analysis")),
+        "findings": len(stored), "findings_ms": round((time.perf_counter() - t0) * 1e3, 1),
+        "processing": timing_summary(rows),
+    }  # fmt: skip
+    return {"findings": stored, "summary": summary}
