@@ -28,7 +28,7 @@ The steps of :func:`detect`:
    (a blurred edge is cut where it crosses half the step: unbiased area). Size filter
    (``min_area_px``; and ``min_area_m2`` / ``max_area_m2`` when the ground sample distance
    ``gsd_m`` is known), then per blob: centroid, bbox, area (px, m²),
-   peak/mean ΔT, second-moment axes (elongation, orientation) and fill.
+   peak/mean ΔT, second-moment axes (elongation, orientation), fill and box fill.
 """
 
 from __future__ import annotations
@@ -111,7 +111,8 @@ class Detection:
     minor_px: float
     elongation: float  # major / minor (>= 1)
     orientation_deg: float  # long axis angle from +u towards +v, (-90, 90]
-    fill: float  # area / (major x minor): 1 for a rectangle, lower when ragged
+    fill: float  # area / (major x minor) of the moments' rectangle: 1 rectangle, 1.05 disc
+    box_fill: float  # area / its oriented box (extents along the axes): 1 rectangle, 0.79 disc
     touches_border: bool  # the blob reaches the image edge (partly outside the view)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -309,47 +310,61 @@ def detect(
     np.minimum.at(v0, lab, vv)
     np.maximum.at(u1, lab, uu + 1)
     np.maximum.at(v1, lab, vv + 1)
+    a = np.maximum(cnt, 1.0)
+    cu, cv = su / a, sv / a
+    # second moments about the centroid, plus 1/12 px² for the extent of a pixel
+    muu = suu / a - cu * cu + 1 / 12
+    mvv = svv / a - cv * cv + 1 / 12
+    muv = suv / a - cu * cv
+    tr, det = muu + mvv, muu * mvv - muv * muv
+    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0.0))
+    major = np.sqrt(12 * (tr / 2 + disc))
+    minor = np.sqrt(12 * np.maximum(tr / 2 - disc, 1 / 12))
+    theta = 0.5 * np.arctan2(2 * muv, muu - mvv)  # long axis from +u towards +v, radians
+    # extents along the axes: the blob's oriented box, for box_fill
+    ct, st = np.cos(theta)[lab], np.sin(theta)[lab]
+    du, dv = u - cu[lab], v - cv[lab]
+    p1, p2 = du * ct + dv * st, -du * st + dv * ct
+    ext = []
+    for proj in (p1, p2):
+        lo = np.full(n + 1, np.inf)
+        hi = np.full(n + 1, -np.inf)
+        np.minimum.at(lo, lab, proj)
+        np.maximum.at(hi, lab, proj)
+        ext.append(hi - lo + 1.0)
     px_area = gsd_m * gsd_m if gsd_m else None
     out = []
     for k in np.flatnonzero(seeded):
-        a = cnt[k]
-        if a < params.min_area_px:
+        area = cnt[k]
+        if area < params.min_area_px:
             continue
         if px_area is not None:
-            if a * px_area < params.min_area_m2:
+            if area * px_area < params.min_area_m2:
                 continue
-            if params.max_area_m2 is not None and a * px_area > params.max_area_m2:
+            if params.max_area_m2 is not None and area * px_area > params.max_area_m2:
                 continue
-        cu, cv = su[k] / a, sv[k] / a
-        # second moments about the centroid, plus 1/12 px² for the extent of a pixel
-        muu = suu[k] / a - cu * cu + 1 / 12
-        mvv = svv[k] / a - cv * cv + 1 / 12
-        muv = suv[k] / a - cu * cv
-        tr, det = muu + mvv, muu * mvv - muv * muv
-        disc = math.sqrt(max(tr * tr / 4 - det, 0.0))
-        l1, l2 = tr / 2 + disc, max(tr / 2 - disc, 1 / 12)
-        major, minor = math.sqrt(12 * l1), math.sqrt(12 * l2)
-        angle = 0.5 * math.degrees(math.atan2(2 * muv, muu - mvv))
+        angle = math.degrees(theta[k])
         if angle <= -90:
             angle += 180
-        bbox = (u0[k], v0[k], u1[k], v1[k])
-        iv, iu = min(int(cv), h - 1), min(int(cu), w - 1)
+        bbox = (int(u0[k]), int(v0[k]), int(u1[k]), int(v1[k]))
+        iv, iu = min(int(cv[k]), h - 1), min(int(cu[k]), w - 1)
         out.append(
             Detection(
-                u=float(cu),
-                v=float(cv),
-                bbox=tuple(int(x) for x in bbox),
-                area_px=int(a),
-                area_m2=float(a * px_area) if px_area is not None else None,
+                u=float(cu[k]),
+                v=float(cv[k]),
+                bbox=bbox,
+                area_px=int(area),
+                area_m2=float(area * px_area) if px_area is not None else None,
                 peak_dt_k=float(peak[k]),
-                mean_dt_k=float(sres[k] / a),
+                mean_dt_k=float(sres[k] / area),
                 background_k=float(bg[iv, iu]),
-                major_px=major,
-                minor_px=minor,
-                elongation=major / minor,
+                major_px=float(major[k]),
+                minor_px=float(minor[k]),
+                elongation=float(major[k] / minor[k]),
                 orientation_deg=float(angle),
-                fill=float(min(a / (major * minor), 1.5)),
-                touches_border=bool(bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h),
+                fill=float(min(area / (major[k] * minor[k]), 1.5)),
+                box_fill=float(min(area / (ext[0][k] * ext[1][k]), 1.0)),
+                touches_border=bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h,
                 extra={"sigma_k": sigma},
             )
         )

@@ -1,0 +1,376 @@
+"""Detections of many images -> defects on the ground (findings), classified, with regions.
+
+1. :func:`locate`: each :class:`~gcs.payload.detect.Detection` of a capture is put on the ground
+   with the capture's pose (:func:`gcs.payload.georef.pixel_to_ground`): its centroid
+   (``lat, lon``), the ground outline of its equivalent rectangle, its area in m² (pixel count x
+   the ground area of one pixel there) and a view score (0 at the image centre, 1 at a corner).
+2. :func:`merge`: observations of one defect in overlapping images are clustered by ground
+   distance (scipy cKDTree pairs, shortest first, union-find): two observations link when they
+   are within ``max(merge_min_m, merge_size_factor x the larger one's long side)`` and their
+   clusters share no capture (two blobs of one image are two defects).
+3. :func:`classify`: the kind from the best view (lowest view score; a view that touches the
+   image border only when no other) by the rules of :class:`ClassifyParams`, the one place
+   of the thresholds. Position: the mean of the observations weighted by ``1 / (0.1 + view²)``.
+4. :func:`assign_region`: the region whose polygon holds the finding, else None.
+
+:func:`build_findings` runs the chain on capture rows (docs/CONTRACTS.md section 1: ``id, lat,
+lon, relative_alt, q, analysis``) and returns finding dicts of the findings table: ``kind, lat,
+lon, delta_t_k, area_m2, region, captures, detail``. :func:`evaluate` scores findings against
+the emulator's ground truth (section 4). Degrees WGS84, metres, kelvin throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+from shapely.geometry import Point, shape
+from shapely.geometry.base import BaseGeometry
+from shapely.geometry.polygon import Polygon
+from shapely.prepared import prep
+
+from gcs.geo import LocalFrame
+from gcs.payload.camera import Camera
+from gcs.payload.detect import Detection
+from gcs.payload.georef import pixel_to_ground
+
+__all__ = [
+    "KINDS",
+    "ClassifyParams",
+    "Observation",
+    "assign_region",
+    "build_findings",
+    "classify",
+    "evaluate",
+    "locate",
+    "merge",
+]
+
+KINDS = ("hot_spot", "substring", "hot_module", "soiling")
+
+
+@dataclass(frozen=True)
+class ClassifyParams:
+    """Classification and merge thresholds. Sizes relative to a module of ``module_long_m`` x
+    ``module_short_m`` with ``cells`` cells; ΔT is the detection's peak over its background.
+
+    Rules, first match wins:
+
+    1. ``hot_spot``: area <= ``hot_spot_max_cells`` cells and ΔT >= ``hot_spot_min_dt_k``;
+    2. ``soiling``: ΔT < ``soiling_max_dt_k`` (a warm but faint patch of any shape);
+    3. ``substring``: elongation >= ``substring_min_elongation`` and area within
+       ``substring_area`` (fraction of a module; a bypass-diode third is ~0.33);
+    4. ``hot_module``: area within ``hot_module_area`` (fraction of a module) and box fill >=
+       ``hot_module_min_fill`` (rectangular);
+    5. otherwise ``soiling`` when ragged (box fill < ``hot_module_min_fill``) and ``hot_spot``
+       when smaller than ``substring_area[0]``, else ``hot_module``.
+    """
+
+    module_long_m: float = 1.7
+    module_short_m: float = 1.0
+    cells: int = 60
+    hot_spot_max_cells: float = 4.0
+    hot_spot_min_dt_k: float = 5.0
+    soiling_max_dt_k: float = 3.6
+    substring_min_elongation: float = 2.5
+    substring_area: tuple[float, float] = (0.15, 0.65)
+    hot_module_area: tuple[float, float] = (0.5, 2.5)
+    hot_module_min_fill: float = 0.85
+    merge_min_m: float = 0.75  # link distance floor (GPS bias between lanes ~0.5 m)
+    merge_size_factor: float = 0.6  # ... or this times the larger blob's long side
+
+    @property
+    def module_area_m2(self) -> float:
+        return self.module_long_m * self.module_short_m
+
+
+@dataclass
+class Observation:
+    """One detection on the ground. ``view``: 0 image centre .. 1 corner."""
+
+    capture: Any  # the capture's id
+    detection: Detection
+    lat: float
+    lon: float
+    area_m2: float
+    major_m: float
+    minor_m: float
+    outline: list[tuple[float, float]]  # closed (lon, lat) ring of the equivalent rectangle
+    view: float
+
+    @property
+    def weight(self) -> float:
+        return 1.0 / (0.1 + self.view**2)
+
+
+def locate(
+    detections: Iterable[Detection],
+    capture: Mapping[str, Any],
+    camera: Camera,
+    *,
+    frame: LocalFrame | None = None,
+) -> list[Observation]:
+    """Ground observations of one capture's detections (pose from ``capture``: ``lat``,
+    ``lon`` degrees, ``relative_alt`` m, ``q`` [w, x, y, z] camera attitude in NED)."""
+    dets = list(detections)
+    if not dets:
+        return []
+    lat, lon = float(capture["lat"]), float(capture["lon"])
+    rel_alt, q = float(capture["relative_alt"]), capture["q"]
+    fr = frame or LocalFrame.around([lon], [lat])
+    cx, cy = camera.width_px / 2, camera.height_px / 2
+    out = []
+    for d in dets:
+        th = math.radians(d.orientation_deg)
+        e1 = np.array([math.cos(th), math.sin(th)]) * d.major_px / 2
+        e2 = np.array([-math.sin(th), math.cos(th)]) * d.minor_px / 2
+        c = np.array([d.u, d.v])
+        one_u, one_v = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+        pts = np.array([c, c + one_u, c + one_v, c - e1 - e2, c + e1 - e2, c + e1 + e2,
+                        c - e1 + e2])  # fmt: skip
+        glat, glon = pixel_to_ground(camera, q, lat, lon, rel_alt, pts[:, 0], pts[:, 1],
+                                     frame=fr)  # fmt: skip
+        xy = fr.points_to_local(np.column_stack([glon, glat]))
+        du, dv = xy[1] - xy[0], xy[2] - xy[0]
+        px_m2 = abs(du[0] * dv[1] - du[1] * dv[0])
+        ring = [(float(a), float(b)) for a, b in zip(glon[3:], glat[3:], strict=True)]
+        out.append(
+            Observation(
+                capture=capture.get("id"), detection=d, lat=float(glat[0]), lon=float(glon[0]),
+                area_m2=float(d.area_px * px_m2),
+                major_m=float(np.linalg.norm(xy[4] - xy[3])) if d.major_px else 0.0,
+                minor_m=float(np.linalg.norm(xy[6] - xy[3])) if d.minor_px else 0.0,
+                outline=[*ring, ring[0]],
+                view=float(math.hypot((d.u - cx) / cx, (d.v - cy) / cy) / math.sqrt(2)),
+            )
+        )  # fmt: skip
+    return out
+
+
+def merge(
+    observations: Sequence[Observation], params: ClassifyParams = ClassifyParams()
+) -> list[list[Observation]]:
+    """Clusters of observations of the same defect (module docstring, step 2)."""
+    obs = list(observations)
+    if not obs:
+        return []
+    frame = LocalFrame.around([o.lon for o in obs], [o.lat for o in obs])
+    xy = frame.points_to_local([(o.lon, o.lat) for o in obs])
+    size = np.array([o.major_m for o in obs])
+    reach = max(params.merge_min_m, params.merge_size_factor * float(size.max()))
+    pairs = cKDTree(xy).query_pairs(reach, output_type="ndarray")
+    parent = list(range(len(obs)))
+    caps = [{o.capture} for o in obs]
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    if len(pairs):
+        dist = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
+        for k in np.argsort(dist, kind="stable"):
+            i, j = int(pairs[k, 0]), int(pairs[k, 1])
+            limit = max(params.merge_min_m, params.merge_size_factor * max(size[i], size[j]))
+            if dist[k] > limit:
+                continue
+            ri, rj = root(i), root(j)
+            if ri == rj or caps[ri] & caps[rj]:
+                continue
+            parent[rj] = ri
+            caps[ri] |= caps[rj]
+    groups: dict[int, list[Observation]] = {}
+    for i, o in enumerate(obs):
+        groups.setdefault(root(i), []).append(o)
+    return list(groups.values())
+
+
+def classify(obs: Observation, params: ClassifyParams = ClassifyParams()) -> str:
+    """The defect kind of one (best) observation by the rules of :class:`ClassifyParams`."""
+    d = obs.detection
+    module = params.module_area_m2
+    cell = module / params.cells
+    area, dt = obs.area_m2, d.peak_dt_k
+    fill = d.box_fill
+    if area <= params.hot_spot_max_cells * cell and dt >= params.hot_spot_min_dt_k:
+        return "hot_spot"
+    if dt < params.soiling_max_dt_k:
+        return "soiling"
+    lo, hi = params.substring_area
+    if d.elongation >= params.substring_min_elongation and lo * module <= area <= hi * module:
+        return "substring"
+    lo_m, hi_m = params.hot_module_area
+    if lo_m * module <= area <= hi_m * module and fill >= params.hot_module_min_fill:
+        return "hot_module"
+    if fill < params.hot_module_min_fill:
+        return "soiling"
+    return "hot_spot" if area < lo * module else "hot_module"
+
+
+def _region_shapes(regions: Any) -> list[tuple[Any, Any]]:
+    """(key, prepared lon/lat geometry) from {key: ring | GeoJSON geometry | shapely} or a
+    GeoJSON FeatureCollection (key: ``properties.region``, else ``id``, else the position)."""
+    if regions is None:
+        return []
+    items: list[tuple[Any, Any]] = []
+    if isinstance(regions, Mapping) and regions.get("type") == "FeatureCollection":
+        for i, f in enumerate(regions.get("features", [])):
+            props = f.get("properties") or {}
+            if props.get("role", "region") != "region" or not f.get("geometry"):
+                continue
+            if f["geometry"].get("type") not in ("Polygon", "MultiPolygon"):
+                continue
+            key = props.get("region", f.get("id", i))
+            items.append((key, shape(f["geometry"])))
+    else:
+        for key, g in dict(regions).items():
+            if isinstance(g, BaseGeometry):
+                geom = g
+            elif isinstance(g, Mapping):
+                geom = shape(g)
+            else:
+                geom = Polygon([tuple(p)[:2] for p in g])
+            items.append((key, geom))
+    return [(k, prep(g)) for k, g in items]
+
+
+def assign_region(lat: float, lon: float, regions: Any) -> Any:
+    """The key of the first region (see :func:`_region_shapes`) containing the point, or None."""
+    return _region_at(lat, lon, _region_shapes(regions))
+
+
+def _region_at(lat: float, lon: float, shapes: list[tuple[Any, Any]]) -> Any:
+    pt = Point(lon, lat)
+    for key, geom in shapes:
+        if geom.intersects(pt):
+            return key
+    return None
+
+
+def _detections_of(capture: Mapping[str, Any]) -> list[Detection]:
+    a = capture.get("analysis")
+    if isinstance(a, Mapping):
+        a = a.get("detections")
+    return [d if isinstance(d, Detection) else Detection.from_dict(d) for d in a or []]
+
+
+def build_findings(
+    captures: Iterable[Mapping[str, Any]],
+    camera: Camera | Mapping[Any, Camera],
+    *,
+    regions: Any = None,
+    params: ClassifyParams = ClassifyParams(),
+) -> list[dict[str, Any]]:
+    """Finding dicts of the findings table from capture rows with ``analysis`` (a list of
+    detection dicts, or ``{"detections": [...]}``). ``camera``: one Camera, or a mapping from
+    the capture's ``system`` to its Camera. Sorted by kind, then ΔT (hottest first)."""
+    observations: list[Observation] = []
+    for cap in captures:
+        dets = _detections_of(cap)
+        if not dets:
+            continue
+        cam = camera if isinstance(camera, Camera) else camera[cap.get("system")]
+        observations.extend(locate(dets, cap, cam))
+    shapes = _region_shapes(regions)
+    out = []
+    for group in merge(observations, params):
+        clean = [o for o in group if not o.detection.touches_border] or group
+        best = min(clean, key=lambda o: o.view)
+        w = np.array([o.weight for o in group])
+        lat = float(np.dot(w, [o.lat for o in group]) / w.sum())
+        lon = float(np.dot(w, [o.lon for o in group]) / w.sum())
+        d = best.detection
+        kind = classify(best, params)
+        out.append(
+            {
+                "kind": kind,
+                "lat": lat,
+                "lon": lon,
+                "delta_t_k": round(d.peak_dt_k, 3),
+                "area_m2": round(best.area_m2, 4),
+                "region": _region_at(lat, lon, shapes),
+                "captures": sorted({o.capture for o in group}, key=str),
+                "detail": {
+                    "observations": len(group),
+                    "best_capture": best.capture,
+                    "u": round(d.u, 2),
+                    "v": round(d.v, 2),
+                    "bbox": list(d.bbox),
+                    "mean_dt_k": round(d.mean_dt_k, 3),
+                    "background_k": round(d.background_k, 2),
+                    "size_m": [round(best.major_m, 3), round(best.minor_m, 3)],
+                    "elongation": round(d.elongation, 3),
+                    "fill": round(d.box_fill, 3),
+                    "view": round(best.view, 3),
+                    "outline": [[round(a, 8), round(b, 8)] for a, b in best.outline],
+                },
+            }
+        )
+    out.sort(key=lambda f: (KINDS.index(f["kind"]), -f["delta_t_k"]))
+    return out
+
+
+def evaluate(
+    findings: Sequence[Mapping[str, Any]], truth: Mapping[str, Any], tolerance_m: float = 1.0
+) -> dict[str, Any]:
+    """Findings against the emulator's truth FeatureCollection (its ``role: "defect"`` Points):
+    each truth defect is matched to at most one finding within ``tolerance_m`` (closest pairs
+    first). Returns ``recall``, ``precision`` (1.0 when there is nothing to count), ``matched``,
+    ``truth``, ``findings``, ``error_m`` {``median``, ``p95``, ``max``} over the matches (None
+    without), and ``confusion`` {truth kind: {found kind | "missed": n}}."""
+    if not (isinstance(tolerance_m, int | float) and tolerance_m > 0):
+        raise ValueError(f"tolerance_m must be > 0 metres, got {tolerance_m!r}")
+    defects = [
+        f for f in truth.get("features", [])
+        if (f.get("properties") or {}).get("role") == "defect"
+    ]  # fmt: skip
+    t_ll = [tuple(f["geometry"]["coordinates"][:2]) for f in defects]
+    f_ll = [(float(f["lon"]), float(f["lat"])) for f in findings]
+    confusion: dict[str, dict[str, int]] = {}
+    errors: list[float] = []
+    matched_t: set[int] = set()
+    matched_f: set[int] = set()
+    pairs: list[tuple[float, int, int]] = []
+    if t_ll and f_ll:
+        frame = LocalFrame.around([p[0] for p in t_ll + f_ll], [p[1] for p in t_ll + f_ll])
+        txy, fxy = frame.points_to_local(t_ll), frame.points_to_local(f_ll)
+        tree = cKDTree(fxy)
+        for i, near in enumerate(tree.query_ball_point(txy, tolerance_m)):
+            for j in near:
+                pairs.append((float(np.hypot(*(txy[i] - fxy[j]))), i, j))
+    for dist, i, j in sorted(pairs):
+        if i in matched_t or j in matched_f:
+            continue
+        matched_t.add(i)
+        matched_f.add(j)
+        errors.append(dist)
+        tk = defects[i]["properties"].get("kind", "?")
+        fk = findings[j]["kind"]
+        confusion.setdefault(tk, {}).setdefault(fk, 0)
+        confusion[tk][fk] += 1
+    for i, f in enumerate(defects):
+        if i not in matched_t:
+            tk = f["properties"].get("kind", "?")
+            confusion.setdefault(tk, {}).setdefault("missed", 0)
+            confusion[tk]["missed"] += 1
+    n = len(matched_t)
+    err = np.array(errors)
+    return {
+        "truth": len(defects),
+        "findings": len(findings),
+        "matched": n,
+        "recall": n / len(defects) if defects else 1.0,
+        "precision": n / len(findings) if findings else 1.0,
+        "error_m": {
+            "median": float(np.median(err)) if n else None,
+            "p95": float(np.percentile(err, 95)) if n else None,
+            "max": float(err.max()) if n else None,
+        },
+        "kind_accuracy": (sum(v.get(k, 0) for k, v in confusion.items()) / n if n else None),
+        "confusion": confusion,
+    }
