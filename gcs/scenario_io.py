@@ -2,7 +2,12 @@
 
 - **Scenario JSON** (DESIGN.md): ``lane_width``, ``uavs[{id, start}]``, ``regions[{id, polygon}]``,
   optional ``origin {lat, lon, alt}`` and ``options {pattern, assigner, spiral_finish, order,
-  wp_spacing}``; local ENU metres (x east, y north).
+  wp_spacing}``; local ENU metres (x east, y north). Instead of ``lane_width``: ``camera`` (a
+  preset name or ``{width_px, height_px, sensor_w_mm, sensor_h_mm, focal_mm}``), ``altitude``
+  (m above home, default 20) and ``overlap`` (``{"side", "front"}`` fractions or one number,
+  default 0.7/0.8): the lane width is the camera's survey spacing (:mod:`gcs.payload.camera`)
+  and the scenario keeps the camera member for the plan. In every format these are settings
+  like ``lane_width`` (GeoJSON properties, KML ExtendedData: ``overlap`` as ``0.7,0.8``).
 - **GeoJSON** FeatureCollection (lon, lat degrees): Polygon features are regions (id: property
   ``id``, else the feature ``id``, ``region``, ``name``, else the feature index; a MultiPolygon
   gives ``<id>-1``, ``<id>-2``...); Point features with ``"role": "uav"`` are UAV starts; other
@@ -14,7 +19,8 @@
   ``origin_lat``/``origin_lon``/``origin_alt`` from Document/Folder ExtendedData.
 
 WGS84 is projected with :mod:`gcs.geo` around ``origin``, else the bounding-box centre.
-``overrides`` (CLI: ``lane_width``, ``origin``, option names; None = not given) beat the file.
+``overrides`` (CLI: ``lane_width``, ``origin``, option names, ``camera``, ``altitude``,
+``overlap``; None = not given) beat the file.
 Errors are PlanningError (ScenarioFileError if the file cannot be read or parsed) with a field
 path into the source (``features[3].polygon[5]``, ``Placemark[2].start``).
 """
@@ -46,7 +52,8 @@ from gcs.planning.validate import (
 )
 
 FORMATS = ("json", "geojson", "kml", "kmz")
-SETTING_KEYS = ("lane_width", "origin", "options", *OPTION_KEYS)
+CAMERA_KEYS = ("camera", "altitude", "overlap")
+SETTING_KEYS = ("lane_width", "origin", "options", *OPTION_KEYS, *CAMERA_KEYS)
 _KML_NS = "{http://www.opengis.net/kml/2.2}"
 
 
@@ -90,8 +97,12 @@ def _assemble(raw: _Raw, overrides: dict | None) -> Scenario:
             raise PlanningError(msg, f"overrides.{key}")
         if value is not None:
             settings[key] = value
+    camera = _camera(settings)
     if settings.get("lane_width") is None:
-        msg = "no lane width given; add lane_width (metres) to the scenario or pass --lane-width"
+        msg = (
+            "no lane width given; add lane_width (metres) or a camera (with altitude and "
+            "overlap) to the scenario, or pass --lane-width or --camera"
+        )
         raise PlanningError(msg, "lane_width")
     if not raw.uavs:
         raise PlanningError(f"no UAV starts found; {raw.hint}", "uavs")
@@ -107,13 +118,32 @@ def _assemble(raw: _Raw, overrides: dict | None) -> Scenario:
         for item, src in zip(raw.uavs, raw.uav_src, strict=True):
             item["start"] = [float(v) for v in frame.to_local(*item["start"], src)]
     try:
-        return build_scenario(settings["lane_width"], raw.uavs, raw.regions, origin, options)
+        return build_scenario(
+            settings["lane_width"], raw.uavs, raw.regions, origin, options, camera
+        )
     except PlanningError as exc:
         m = re.match(r"(regions|uavs)\[(\d+)\](.*)", exc.field or "")
         srcs = raw.region_src if m and m.group(1) == "regions" else raw.uav_src
         if m and srcs:  # regions[k].polygon[5] -> features[i].polygon[5]
             exc.field = srcs[int(m.group(2))] + m.group(3)
         raise
+
+
+def _camera(settings: dict[str, Any]) -> dict[str, Any] | None:
+    """The camera member of ``camera``/``altitude``/``overlap`` (None without a camera); sets
+    ``settings["lane_width"]`` to the camera's (a lane width given too must agree within 1 %)."""
+    if settings.get("camera") is None:
+        if settings.get("overlap") is not None:
+            raise PlanningError("overlap needs a camera to apply to; add camera", "overlap")
+        return None
+    from gcs.payload.camera import camera_member
+
+    member = camera_member(
+        settings["camera"], settings.get("altitude"), settings.get("overlap"),
+        settings.get("lane_width"),
+    )  # fmt: skip
+    settings["lane_width"] = member["lane_width"]
+    return member
 
 
 def _geojson_raw(raw: dict[str, Any]) -> _Raw:
@@ -219,7 +249,14 @@ def _kml_raw(data: bytes, label: str, kmz: bool) -> _Raw:
 
     walk(doc)
     settings: dict[str, Any] = {k: v for k, v in ext.items() if not k.startswith("origin_")}
-    settings.update({k: _maybe_float(ext[k]) for k in ("lane_width", "wp_spacing") if k in ext})
+    numeric = ("lane_width", "wp_spacing", "altitude", "overlap")
+    settings.update({k: _maybe_float(ext[k]) for k in numeric if k in ext})
+    if ext.get("camera", "").startswith("{"):  # a camera object as JSON text
+        try:
+            settings["camera"] = json.loads(ext["camera"])
+        except json.JSONDecodeError as exc:
+            msg = f"camera is not valid JSON: {exc.msg}"
+            raise PlanningError(msg, "ExtendedData.camera") from None
     if origin := {k[7:]: _maybe_float(v) for k, v in ext.items() if k.startswith("origin_")}:
         settings["origin"] = origin
     out = _Raw(_settings(settings, "ExtendedData."), [], [])
@@ -348,18 +385,22 @@ def list_plants() -> list[PlantInfo]:
 def plant_scenario(
     name_or_index: str | int,
     n_uavs: int = 3,
-    lane_width: float = 5.0,
+    lane_width: float | None = None,
     options: dict | None = None,
     *,
     start_spacing: float = 2.0,
     start_offset: float = 10.0,
+    camera: Any = None,
+    altitude: float | None = None,
+    overlap: Any = None,
 ) -> Scenario:
     """A scenario over one bundled plant (1-based index, or a case-insensitive part of its name).
 
     Regions are the plant's arrays, ids ``"1"``..``"n"`` as in the data; the origin is the centre
     of their bounding box. The UAVs (uav1..uavN) start side by side as in the paper, on a launch
     line ``start_offset`` m south of the bounding box, from its south-west corner eastwards,
-    ``start_spacing`` m apart.
+    ``start_spacing`` m apart. ``lane_width`` defaults to 5 m; with ``camera`` (and
+    ``altitude``, ``overlap``) it comes from the camera as in :func:`load_scenario`.
     """
     names = list(_plants())
     key = str(name_or_index).strip()
@@ -384,7 +425,15 @@ def plant_scenario(
     x0 = min(p[0] for r in regions for p in r["polygon"])
     y0 = min(p[1] for r in regions for p in r["polygon"]) - offset
     uavs = [{"id": f"uav{k + 1}", "start": [x0 + k * spacing, y0]} for k in range(n_uavs)]
-    return build_scenario(lane_width, uavs, regions, origin, options)
+    settings = {
+        "camera": camera,
+        "altitude": altitude,
+        "overlap": overlap,
+        "lane_width": lane_width,
+    }
+    member = _camera(settings)
+    lw = 5.0 if settings["lane_width"] is None else settings["lane_width"]
+    return build_scenario(lw, uavs, regions, origin, options, member)
 
 
 @lru_cache(maxsize=1)

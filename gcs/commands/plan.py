@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from gcs.errors import PlanningError
+from gcs.payload.camera import DEFAULT_ALTITUDE, PRESETS
 from gcs.planning.types import ASSIGNERS, ORDERS, PATTERNS, SPIRAL_FINISHES
 
 OUTPUT_FORMATS = ("json", "geojson", "plan", "waypoints", "kml")
@@ -25,10 +26,22 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", choices=ORDERS, help="visit order (default: christofides)")
     p.add_argument("--lane-width", type=float, help="lane width in metres (overrides the file)")
     p.add_argument("--wp-spacing", type=float, help="route densification in metres")
+    p.add_argument(
+        "--camera",
+        metavar="PRESET",
+        help="plan from a camera instead of a lane width: lanes from its footprint at the "
+        f"altitude with the overlap (presets: {', '.join(PRESETS)})",
+    )
+    p.add_argument(
+        "--overlap",
+        metavar="SIDE,FRONT",
+        help="image overlap fractions with --camera, e.g. 0.7,0.8 or 0.75 (default 0.7,0.8)",
+    )
 
 
 def plan_overrides(args: argparse.Namespace) -> dict:
     keys = ("pattern", "assigner", "spiral_finish", "order", "lane_width", "wp_spacing")
+    keys += ("camera", "overlap", "altitude")
     return {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
 
 
@@ -57,8 +70,8 @@ def register(sub) -> None:
     p.add_argument(
         "--altitude",
         type=float,
-        default=20.0,
-        help="flight altitude of the first UAV (m above home; each next +5 m)",
+        help="flight altitude of the first UAV (m above home; each next +5 m; default: the "
+        "scenario's altitude, else 20); with --camera also the footprint's",
     )
     p.set_defaults(func=run_plan)
 
@@ -121,7 +134,10 @@ def run_plan(args) -> int:
 
     scenario = _load(args)
     plan = make_plan(scenario)
-    written = _write_outputs(scenario, plan, args.format, args.out, args.altitude)
+    altitude = args.altitude
+    if altitude is None:
+        altitude = scenario.camera["altitude"] if scenario.camera else DEFAULT_ALTITUDE
+    written = _write_outputs(scenario, plan, args.format, args.out, altitude)
     if args.plot:
         from gcs.plot import plot_plan
 
@@ -137,21 +153,34 @@ def run_demo(args) -> int:
     from gcs.plot import plot_plan
     from gcs.scenario_io import plant_scenario
 
-    opts = {k: v for k, v in plan_overrides(args).items() if k != "lane_width"}
+    camera_keys = ("lane_width", "camera", "overlap", "altitude")
+    opts = {k: v for k, v in plan_overrides(args).items() if k not in camera_keys}
     scenario = plant_scenario(
-        args.plant, n_uavs=args.uavs, lane_width=args.lane_width or 5.0, options=opts
+        args.plant,
+        n_uavs=args.uavs,
+        lane_width=args.lane_width,
+        options=opts,
+        camera=args.camera,
+        overlap=args.overlap,
     )
+    altitude = scenario.camera["altitude"] if scenario.camera else DEFAULT_ALTITUDE
     plan = make_plan(scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    _write_outputs(scenario, plan, "json", str(out / "plan.json"), 20.0)
-    _write_outputs(scenario, plan, "geojson", str(out / "plan.geojson"), 20.0)
-    _write_outputs(scenario, plan, "plan", str(out) + "/", 20.0)
+    _write_outputs(scenario, plan, "json", str(out / "plan.json"), altitude)
+    _write_outputs(scenario, plan, "geojson", str(out / "plan.geojson"), altitude)
+    _write_outputs(scenario, plan, "plan", str(out) + "/", altitude)
     plot_plan(scenario, plan, out / "plan.png")
     print(
         f"demo: {len(scenario.regions)} regions, {len(plan.uavs)} UAVs, pattern {plan.pattern}, "
         f"assigner {plan.assigner}"
     )
+    if scenario.camera:
+        c = scenario.camera
+        print(
+            f"  camera     {c['name']} at {c['altitude']:g} m: lanes {c['lane_width']:.2f} m, "
+            f"trigger every {c['trigger_distance']:.2f} m, GSD {c['gsd_m'] * 100:.2f} cm/px"
+        )
     print(f"  order      {' -> '.join(plan.order)}")
     for u in plan.uavs:
         print(f"  {u.id:<8} cost {u.cost:8.1f} m  ({len(u.waypoints)} waypoints)")

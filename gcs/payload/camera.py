@@ -15,6 +15,10 @@ width_px``.
 :func:`survey` spaces lanes and triggers the way QGroundControl's survey (CameraCalc, landscape
 orientation) does: lane spacing = footprint_w * (1 - side overlap), trigger distance =
 footprint_h * (1 - front overlap).
+
+A scenario or a request may plan from a camera instead of a lane width: :func:`camera_member`
+turns ``camera``, ``altitude`` (m above home, the first UAV's layer) and ``overlap`` into the
+lane width and the plan JSON's ``camera`` member.
 """
 
 from __future__ import annotations
@@ -35,8 +39,12 @@ __all__ = [
     "PRESETS",
     "Camera",
     "Survey",
+    "apply_camera_options",
     "camera_from",
     "camera_from_information",
+    "camera_member",
+    "lane_width_for",
+    "member_camera",
     "parse_overlap",
     "survey",
 ]
@@ -334,3 +342,77 @@ def camera_from_information(msg_fields: Mapping[str, Any] | Any, name: str | Non
             )
         values[key] = value
     return Camera(name=name or "MAVLink camera", **values)
+
+
+# --- planning from a camera ----------------------------------------------------------------
+LANE_WIDTH_TOL = 0.01  # a lane width given with a camera must agree with it within 1 %
+
+
+def camera_member(
+    camera: Any, altitude: Any = None, overlap: Any = None, lane_width: Any = None
+) -> dict[str, Any]:
+    """The plan JSON's ``camera`` member: the camera's fields, ``altitude`` (m above home,
+    default 20), ``side_overlap``/``front_overlap`` (default 0.7/0.8) and the survey figures
+    (``lane_width``, ``trigger_distance``, ``gsd_m``, ``footprint_w``/``_h``, metres). A
+    ``lane_width`` given as well must agree with the camera's within 1 %, else PlanningError
+    (two sources for one spacing; which one is meant is unknowable); it is then the one kept."""
+    cam = camera_from(camera)
+    alt = DEFAULT_ALTITUDE if altitude is None else _positive(altitude, "altitude", "m above home")
+    side, front = parse_overlap(overlap)
+    s = survey(cam, alt, side, front)
+    lw = s.lane_width
+    if lane_width is not None:
+        given = _positive(lane_width, "lane_width", "m")
+        if abs(given - s.lane_width) > LANE_WIDTH_TOL * s.lane_width:
+            raise PlanningError(
+                f"lane width {given:g} m disagrees with the camera: {cam.name} at {alt:g} m with "
+                f"{side:g} side overlap gives lanes {s.lane_width:.4g} m apart; give lane_width "
+                "or camera (with altitude and overlap), or a lane_width within 1 % of "
+                f"{s.lane_width:.4g} m",
+                "lane_width",
+            )
+        lw = given
+    return {
+        "name": cam.name,
+        "altitude": alt,
+        "side_overlap": side,
+        "front_overlap": front,
+        "lane_width": lw,
+        "trigger_distance": s.trigger_distance,
+        "gsd_m": s.gsd_m,
+        "footprint_w": s.footprint_w,
+        "footprint_h": s.footprint_h,
+        **{k: v for k, v in cam.to_dict().items() if k != "name"},
+    }
+
+
+def lane_width_for(camera: Any, altitude: Any = None, overlap: Any = None) -> float:
+    """Lane spacing (m) of ``camera`` at ``altitude`` (m) with ``overlap`` (see
+    :func:`camera_member`)."""
+    return float(camera_member(camera, altitude, overlap)["lane_width"])
+
+
+def member_camera(member: Mapping[str, Any]) -> Camera:
+    """The :class:`Camera` of a plan's ``camera`` member."""
+    if not isinstance(member, Mapping):
+        raise PlanningError("the plan's camera member must be an object", "camera")
+    return camera_from({k: member[k] for k in _FIELDS if k in member})
+
+
+def apply_camera_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """For a request's options (``camera``, ``altitude``, ``overlap``, ``lane_width``): the
+    ``lane_width`` to plan with and the plan's ``camera`` member (None without a camera; then
+    ``lane_width`` is the given one, or None). Errors name ``options.<key>``."""
+    opts = dict(options or {})
+    if opts.get("camera") is None:
+        if opts.get("overlap") is not None:
+            raise PlanningError("overlap needs a camera to apply to; add camera", "options.overlap")
+        return {"lane_width": opts.get("lane_width"), "camera": None}
+    try:
+        member = camera_member(
+            opts["camera"], opts.get("altitude"), opts.get("overlap"), opts.get("lane_width")
+        )
+    except PlanningError as exc:
+        exc.field = f"options.{exc.field}" if exc.field else "options.camera"
+        raise
+    return {"lane_width": member["lane_width"], "camera": member}

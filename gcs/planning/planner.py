@@ -133,6 +133,7 @@ def plan(scenario: Scenario) -> Plan:
         },
         info=info,
         origin=scenario.origin,
+        camera=scenario.camera,
     )
 
 

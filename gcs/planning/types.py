@@ -65,11 +65,15 @@ class Region:
 
 @dataclass(frozen=True)
 class Scenario:
+    """``camera``: when the lane width comes from a camera, the plan's camera member (name,
+    altitude, overlaps, survey figures and the camera's fields; :mod:`gcs.payload.camera`)."""
+
     lane_width: float
     uavs: tuple[UAV, ...]
     regions: tuple[Region, ...]
     origin: Origin | None = None
     options: PlanOptions = PlanOptions()
+    camera: dict[str, Any] | None = field(default=None, compare=False)
 
 
 @dataclass
@@ -115,6 +119,7 @@ class Plan:
     region_paths: dict[str, list[Point]] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)  # assigner figures (weights, evaluations)
     origin: Origin | None = None
+    camera: dict[str, Any] | None = None  # the scenario's camera member, if planned from one
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -136,4 +141,6 @@ class Plan:
         }
         if self.origin is not None:
             d["origin"] = {"lat": self.origin.lat, "lon": self.origin.lon, "alt": self.origin.alt}
+        if self.camera is not None:
+            d["camera"] = dict(self.camera)
         return d

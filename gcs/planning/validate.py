@@ -73,6 +73,7 @@ def build_scenario(
     regions: Any,
     origin: Any = None,
     options: Any = None,
+    camera: Any = None,
 ) -> Scenario:
     """Validate and normalise plain data into a :class:`Scenario`.
 
@@ -82,6 +83,8 @@ def build_scenario(
     "alt"}`` in degrees / metres, an :class:`Origin` or None. ``options``: a mapping of
     :class:`PlanOptions` fields (None values mean "default"), a PlanOptions or None. Extra keys
     in a UAV or region item are ignored (annotations); unknown option or origin keys are errors.
+    ``camera``: the plan's camera member (see :func:`gcs.payload.camera.camera_member`) or None;
+    its ``lane_width`` must be ``lane_width``.
     """
     lw = number(lane_width, "lane_width")
     if lw <= 0:
@@ -104,6 +107,7 @@ def build_scenario(
         regions=tuple(region_list),
         origin=build_origin(origin),
         options=opts,
+        camera=_camera_member(camera, lw),
     )
 
 
@@ -238,6 +242,21 @@ def build_origin(origin: Any) -> Origin | None:
 
 
 # --- helpers -------------------------------------------------------------------------------
+
+
+def _camera_member(camera: Any, lane_width: float) -> dict[str, Any] | None:
+    if camera is None:
+        return None
+    if not isinstance(camera, Mapping):
+        raise PlanningError(f"expected the camera member object, got {_show(camera)}", "camera")
+    out = dict(camera)
+    lw = number(out.get("lane_width"), "camera.lane_width")
+    if not math.isclose(lw, lane_width, rel_tol=1e-9):
+        raise PlanningError(
+            f"the camera member's lane width {lw:g} m is not the scenario's {lane_width:g} m",
+            "camera.lane_width",
+        )
+    return out
 
 
 def _items(value: Any, field: str, what: str) -> list[Any]:

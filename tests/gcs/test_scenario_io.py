@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import zipfile
 
 import pytest
@@ -500,3 +501,98 @@ def test_plant_lane_width_validated():
         plant_scenario(6, lane_width=0.1)
     assert info.value.field == "lane_width"
     assert "use a lane width >=" in str(info.value)
+
+
+# --- camera instead of lane_width (gcs.payload.camera) -------------------------------------
+
+VUE_LANE = 40 * 10.88 / 13 * (1 - 0.7)  # FLIR Vue Pro R 640 13 mm at 40 m, side overlap 0.7
+
+
+def _no_lane(**extra):
+    d = scenario_json(**extra)
+    del d["lane_width"]
+    return d
+
+
+def test_json_camera_gives_the_lane_width_and_member():
+    d = _no_lane(camera="vuepro640", altitude=40, overlap={"side": 0.7, "front": 0.8})
+    sc = load_scenario(json.dumps(d))
+    assert sc.lane_width == pytest.approx(VUE_LANE)  # 10.04 m
+    c = sc.camera
+    assert c["name"] == "FLIR Vue Pro R 640 13mm" and c["altitude"] == 40.0
+    assert c["lane_width"] == sc.lane_width
+    assert c["trigger_distance"] == pytest.approx(40 * 8.704 / 13 * 0.2)
+    assert c["gsd_m"] == pytest.approx(0.0523, abs=5e-5)
+    assert (c["width_px"], c["height_px"], c["focal_mm"]) == (640, 512, 13.0)
+    assert (c["side_overlap"], c["front_overlap"]) == (0.7, 0.8)
+    from gcs.planning.planner import plan
+
+    out = plan(sc).to_dict()
+    assert out["camera"] == c and out["lane_width"] == pytest.approx(VUE_LANE)
+    plain = plan(load_scenario(json.dumps(scenario_json()))).to_dict()
+    assert "camera" not in plain  # unchanged without a camera
+
+
+def test_camera_object_number_overlap_and_defaults():
+    cam = {"width_px": 640, "height_px": 512, "sensor_w_mm": 7.68, "sensor_h_mm": 6.144,
+           "focal_mm": 13.5}  # fmt: skip
+    sc = load_scenario(json.dumps(_no_lane(camera=cam, overlap=0.5)))
+    assert sc.camera["altitude"] == 20.0  # the mission default
+    assert sc.lane_width == pytest.approx(20 * 7.68 / 13.5 * 0.5)
+    assert sc.camera["front_overlap"] == 0.5
+    sc = load_scenario(json.dumps(_no_lane(camera="H20T")))
+    assert (sc.camera["side_overlap"], sc.camera["front_overlap"]) == (0.7, 0.8)
+
+
+def test_camera_and_lane_width_must_agree_within_one_percent():
+    d = scenario_json(camera="vuepro640", altitude=40, overlap=0.7, lane_width=5.0)
+    with pytest.raises(PlanningError) as info:
+        load_scenario(json.dumps(d))
+    assert info.value.field == "lane_width"
+    assert "disagrees with the camera" in str(info.value) and "10.04" in str(info.value)
+    ok = scenario_json(camera="vuepro640", altitude=40, overlap=0.7, lane_width=10.0)
+    assert load_scenario(json.dumps(ok)).lane_width == 10.0  # 0.4 % off: the given one kept
+    cli = {"camera": "vuepro640", "altitude": 40, "overlap": "0.7,0.8"}
+    over = load_scenario(json.dumps(_no_lane()), overrides=cli)
+    assert over.lane_width == pytest.approx(VUE_LANE)
+
+
+@pytest.mark.parametrize(
+    ("extra", "field", "text"),
+    [
+        ({"camera": "gopro"}, "camera", "unknown camera 'gopro'"),
+        ({"camera": "h20t", "overlap": 1.2}, "overlap", "outside [0, 0.95]"),
+        ({"camera": "h20t", "overlap": {"side": 80}}, "overlap.side", "percentage"),
+        ({"camera": "h20t", "altitude": -3}, "altitude", "> 0"),
+        ({"overlap": 0.7}, "overlap", "needs a camera"),
+    ],
+)
+def test_camera_errors(extra, field, text):
+    with pytest.raises(PlanningError, match=re.escape(text)) as info:
+        load_scenario(
+            json.dumps(_no_lane(**extra) if "camera" in extra else scenario_json(**extra))
+        )
+    assert info.value.field == field
+
+
+def test_geojson_and_kml_camera_settings():
+    g = geojson({"camera": "Boson 640", "altitude": 30, "overlap": {"side": 0.6, "front": 0.8}})
+    del g["properties"]["lane_width"]
+    sc = load_scenario(json.dumps(g))
+    assert sc.lane_width == pytest.approx(30 * 7.68 / 13.6 * 0.4)
+    text = kml_text({"camera": "wirispro", "altitude": "40", "overlap": "0.7,0.8"})
+    text = text.replace('<Data name="lane_width"><value>5</value></Data>', "")
+    sc = load_scenario(text)
+    assert sc.lane_width == pytest.approx(VUE_LANE) and sc.camera["name"].startswith("Workswell")
+    obj = json.dumps({"width_px": 640, "height_px": 512, "sensor_w_mm": 10.88,
+                      "sensor_h_mm": 8.704, "focal_mm": 13})  # fmt: skip
+    sc = load_scenario(
+        kml_text({"camera": obj, "altitude": "40", "overlap": "0.7", "lane_width": "10.04"})
+    )
+    assert sc.camera["name"] == "custom" and sc.lane_width == 10.04
+
+
+def test_plant_scenario_with_camera():
+    sc = plant_scenario("Binsted", n_uavs=2, camera="h20t", altitude=30, overlap=0.7)
+    assert sc.lane_width == pytest.approx(30 * 7.68 / 13.5 * 0.3)
+    assert plant_scenario("Binsted", n_uavs=2).lane_width == 5.0

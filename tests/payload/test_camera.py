@@ -11,8 +11,12 @@ from gcs.errors import PlanningError
 from gcs.payload.camera import (
     PRESETS,
     Camera,
+    apply_camera_options,
     camera_from,
     camera_from_information,
+    camera_member,
+    lane_width_for,
+    member_camera,
     parse_overlap,
     survey,
 )
@@ -156,3 +160,25 @@ def test_camera_from_information_fields_and_message():
     assert m.gsd(40.0) == pytest.approx(0.0523, abs=1e-4)
     with pytest.raises(PlanningError, match="focal_length is 0"):
         camera_from_information({**fields, "focal_length": 0})
+
+
+def test_camera_member_and_rest_options():
+    m = camera_member("vuepro640", 40, {"side": 0.7, "front": 0.8})
+    assert m["lane_width"] == pytest.approx(10.0431, abs=1e-4)
+    assert set(m) == {"name", "altitude", "side_overlap", "front_overlap", "lane_width",
+                      "trigger_distance", "gsd_m", "footprint_w", "footprint_h", "width_px",
+                      "height_px", "sensor_w_mm", "sensor_h_mm", "focal_mm"}  # fmt: skip
+    assert member_camera(m) == PRESETS["vuepro640"]
+    assert lane_width_for("vuepro640", 40, 0.7) == pytest.approx(m["lane_width"])
+    out = apply_camera_options({"camera": "vuepro640", "altitude": 40, "overlap": "0.7,0.8"})
+    assert out["lane_width"] == m["lane_width"] and out["camera"] == m
+    assert apply_camera_options({"lane_width": 4.0}) == {"lane_width": 4.0, "camera": None}
+    with pytest.raises(PlanningError) as err:
+        apply_camera_options({"camera": "vuepro640", "altitude": 40, "lane_width": 4.0})
+    assert err.value.field == "options.lane_width" and "within 1 %" in str(err.value)
+    with pytest.raises(PlanningError) as err:
+        apply_camera_options({"camera": "h20t", "overlap": {"side": 0.99}})
+    assert err.value.field == "options.overlap.side"
+    with pytest.raises(PlanningError) as err:
+        apply_camera_options({"overlap": 0.7})
+    assert err.value.field == "options.overlap"

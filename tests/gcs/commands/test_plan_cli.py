@@ -145,3 +145,32 @@ def test_demo_writes_plan_plot_and_missions(tmp_path):
     assert (out / "plan.png").stat().st_size > 10_000
     assert len(list(out.glob("*.plan"))) == 3
     assert "C = " in res.stdout
+
+
+def test_plan_with_camera_altitude_overlap(tmp_path):
+    d = {k: v for k, v in SCENARIO.items() if k != "lane_width"}
+    path = tmp_path / "cam.json"
+    path.write_text(json.dumps(d))
+    res = gcs(
+        "plan", str(path), "--camera", "VuePro640", "--altitude", "40", "--overlap", "0.7,0.8"
+    )
+    assert res.returncode == 0, res.stderr
+    plan = json.loads(res.stdout)
+    assert plan["lane_width"] == pytest.approx(40 * 10.88 / 13 * 0.3)  # 10.04 m
+    cam = plan["camera"]
+    assert cam["altitude"] == 40.0 and cam["trigger_distance"] == pytest.approx(5.3563, abs=1e-4)
+    assert cam["gsd_m"] == pytest.approx(0.0523, abs=5e-5)
+
+    res = gcs("plan", str(scenario_file_with_lane(tmp_path)), "--camera", "vuepro640",
+              "--altitude", "40")  # fmt: skip
+    assert res.returncode == 2 and "disagrees with the camera" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    res = gcs("plan", str(path), "--camera", "gopro")
+    assert res.returncode == 2 and "unknown camera 'gopro'" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def scenario_file_with_lane(tmp_path: Path) -> Path:
+    path = tmp_path / "lane.json"
+    path.write_text(json.dumps(SCENARIO))  # lane_width 5 m
+    return path
