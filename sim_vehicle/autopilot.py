@@ -4,7 +4,9 @@ Sans-IO and clock-free: `update(state, wall)` takes a snapshot of the flight cor
 `state.t`) and the wall clock (only link timing - the GCS heartbeat - uses it), and returns the
 reference and motor switch for the core. Commands return a MAV_RESULT. Things the ground station
 should hear about are appended to `events`: ("text", severity, text), ("reached", seq),
-("current",) when the mission item or state changes, ("camera", n) on each distance trigger.
+("current",) when the mission item or state changes, ("camera", n) on each distance trigger
+(unless a camera component is attached: then `do_hooks` get each executed DO item and the camera
+triggers itself).
 Mission flow and failsafes live in the mixins `autopilot_mission.MissionFlow` and
 `failsafes.Failsafes`.
 """
@@ -80,6 +82,8 @@ class Autopilot(MissionFlow, Failsafes):
         self._idle_since: float | None = None
         self._cam_travel = 0.0
         self.cam_count = 0
+        self.do_hooks: list = []  # callables(MissionItem) run when the mission executes a DO item
+        self.camera_attached = False  # a camera component triggers instead of `_camera`
         self._started = False
         store.listeners.append(self._store_changed)
 
@@ -167,7 +171,8 @@ class Autopilot(MissionFlow, Failsafes):
             self._idle_disarm()
         else:
             self._idle_since = None
-            self._camera(dt)
+            if not self.camera_attached:
+                self._camera(dt)
         yaw = self.yaw.update(dt)
         ref = Reference(
             self.ref_pos, self.ref_vel, acc if flying else (0.0, 0.0, 0.0), yaw, self.yaw.yaw_rate

@@ -45,6 +45,9 @@ class MissionFlow:
         for ev in events:
             if ev[0] == "reached":
                 self.events.append(ev)
+            elif ev[0] == "do":
+                for hook in self.do_hooks:
+                    hook(ev[1])
         self.events.append(("current",))
         if item is None:
             self._mission_done()

@@ -54,7 +54,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE", help="initial parameter value"
     )
+    c = p.add_argument_group("camera (issue 6)")
+    c.add_argument(
+        "--camera",
+        metavar="PRESET|WxH:SWxSH:F",
+        help="a camera component (id 100) on every vehicle: a preset (boson640, h20t, mavic3t, "
+        "vuepro640, wirispro) or WxH px : sensor WxH mm : focal mm",
+    )
+    c.add_argument("--plant", metavar="FILE|NAME", help="GeoJSON of the plant's region polygons")
+    c.add_argument("--plant-name", metavar="NAME", help="only the regions with this `plant`")
+    c.add_argument("--defects", type=int, default=0, help="seeded defects in the plant")
+    c.add_argument("--truth", metavar="OUT.geojson", help="write the ground truth here")
+    c.add_argument("--image-port", type=int, default=0, help="HTTP image port (0: a free one)")
+    c.add_argument("--image-dir", metavar="DIR", help="also write every image here")
     return p
+
+
+def _camera_args(parser, a) -> dict:
+    """The camera options as SimConfig fields (parser.error on bad ones)."""
+    plant_opts = (a.plant, a.plant_name, a.defects, a.truth, a.image_port, a.image_dir)
+    if a.camera is None:
+        if any(plant_opts):
+            parser.error("--plant, --defects, --truth, --image-port and --image-dir need --camera")
+        return {}
+    from sim_vehicle.camera.plant_io import load_regions
+    from sim_vehicle.camera.spec import parse_camera
+
+    try:
+        spec = parse_camera(a.camera)
+        regions = load_regions(a.plant, a.plant_name) if a.plant else None
+    except ValueError as e:
+        parser.error(str(e))
+    if a.plant_name and not a.plant:
+        parser.error("--plant-name needs --plant")
+    if (a.defects or a.truth) and not a.plant:
+        parser.error("--defects and --truth need --plant")
+    if not 0 <= a.defects <= 100000:
+        parser.error(f"--defects must be 0..100000, got {a.defects}")
+    if not 0 <= a.image_port <= 65535:
+        parser.error(f"--image-port must be 0..65535, got {a.image_port}")
+    return dict(
+        camera=spec, plant_regions=regions, defects=a.defects, truth_path=a.truth,
+        image_port=a.image_port, image_dir=a.image_dir,
+    )  # fmt: skip
 
 
 def config_from_args(argv: list[str] | None) -> SimConfig:
@@ -97,6 +139,7 @@ def config_from_args(argv: list[str] | None) -> SimConfig:
         if name not in names:
             parser.error(f"--param: {a.autopilot} has no parameter {name!r}")
         params[name] = v
+    camera = _camera_args(parser, a)
     return SimConfig(
         count=a.count,
         sysid_start=a.sysid_start,
@@ -112,6 +155,7 @@ def config_from_args(argv: list[str] | None) -> SimConfig:
         controller=a.controller,
         params=params,
         gps_noise=a.gps_noise,
+        **camera,
     )
 
 
@@ -119,9 +163,10 @@ async def _amain(cfg: SimConfig) -> int:
     try:
         sim = Simulation(cfg)
     except OSError as e:
-        sys.stderr.write(f"{PROG}: error: cannot write the log: {e}\n")
+        what = "the truth file" if cfg.truth_path and e.filename == cfg.truth_path else "the log"
+        sys.stderr.write(f"{PROG}: error: cannot write {what}: {e}\n")
         return 1
-    except ValueError as e:  # a --param value the vehicle refuses (out of range, bad gains)
+    except ValueError as e:  # a --param value the vehicle refuses, a plant without modules
         sys.stderr.write(f"{PROG}: error: {e}\n")
         return 2
     try:
@@ -134,7 +179,7 @@ async def _amain(cfg: SimConfig) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, sim.stop_event.set)
-    for line in sim.ready_lines():
+    for line in [*sim.camera_lines(), *sim.ready_lines()]:
         print(line, flush=True)
     await sim.run()
     sys.stderr.write(f"{PROG}: stopped at sim t={sim.fleet.t:.1f} s\n")

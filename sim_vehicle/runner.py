@@ -23,7 +23,7 @@ from sim_vehicle.mavlink.link import VehicleLink
 from sim_vehicle.parameters import bind_gains
 from sim_vehicle.personas import PERSONAS
 from sim_vehicle.trajlog import TrajectoryLog
-from sim_vehicle.transport import Endpoint, Url
+from sim_vehicle.transport import Endpoint, TransportError, Url
 
 log = logging.getLogger(__name__)
 GUIDANCE_STEPS = 5
@@ -50,6 +50,12 @@ class SimConfig:
     controller: str = "asmc"
     params: dict[str, float] = field(default_factory=dict)
     gps_noise: bool = False
+    camera: object = None  # sim_vehicle.camera.spec.CameraSpec: a camera on every vehicle
+    plant_regions: list | None = None  # [(region number, [(lon, lat), ...])] of the plant
+    defects: int = 0
+    truth_path: str | None = None  # write the ground truth GeoJSON here
+    image_port: int = 0  # HTTP image server port on 127.0.0.1 (0: a free one)
+    image_dir: str | None = None  # also write every image here
 
 
 class Simulation:
@@ -82,6 +88,15 @@ class Simulation:
         self._rates = [lambda i=i: self.fleet.angular_rates(i) for i in range(cfg.count)]
         self.stop_event = asyncio.Event()
         self.lag_dropped = 0.0
+        self.images = self.image_server = None
+        if cfg.camera is not None:
+            self._cameras()
+
+    def _cameras(self) -> None:
+        """A camera component on every vehicle, the plant's truth and the image store."""
+        from sim_vehicle.camera.setup import attach_cameras
+
+        self.images, self.image_server = attach_cameras(self.cfg, self.links, time.time())
 
     def url_of(self, i: int) -> Url:
         u = self.cfg.url
@@ -93,10 +108,29 @@ class Simulation:
             for ep in self.endpoints:
                 await ep.start()
                 opened.append(ep)
+            if self.image_server is not None:
+                try:
+                    await self.image_server.start()
+                except OSError as e:
+                    raise TransportError(
+                        f"cannot open the image server on 127.0.0.1:{self.cfg.image_port}: "
+                        f"{e.strerror or e}"
+                    ) from None
         except Exception:
             for ep in opened:
                 ep.close()
             raise
+
+    def camera_lines(self) -> list[str]:
+        """One CAMERA line per vehicle once the image server listens (empty without one)."""
+        if self.image_server is None:
+            return []
+        base = f"http://127.0.0.1:{self.image_server.port}"
+        return [
+            f"CAMERA sysid={lk.sysid} compid=100 images={base}/sys{lk.sysid}/ "
+            f"truth={base}/truth.geojson"
+            for lk in self.links
+        ]
 
     def ready_lines(self) -> list[str]:
         out = []
@@ -162,6 +196,8 @@ class Simulation:
     def close(self) -> None:
         for ep in self.endpoints:
             ep.close()
+        if self.image_server is not None:
+            self.image_server.close()
         if self.log is not None:
             self.log.close()
             self.log = None

@@ -74,7 +74,20 @@ class VehicleLink:
         self.motors = False
         self.gps = None  # optional sim_vehicle.core.gps.GpsNoise for GPS_RAW_INT
         self.out: list[bytes] = []
+        self.camera = None  # optional sim_vehicle.camera.service.CameraService (component 100)
         self._shown = (self.ap.mode, self.ap.armed)
+
+    def attach_camera(self, camera) -> None:
+        """Give the vehicle a camera component: it shares `out`, follows every guidance step,
+        gets the mission's DO items, and the autopilot forwards camera commands to it."""
+        self.camera = camera
+        camera.out = self.out
+        self.ap.camera_attached = True
+        self.ap.do_hooks.append(camera.mission_item)
+        from sim_vehicle.camera.service import COMMANDS
+
+        for cmd in COMMANDS - {M.MAV_CMD_REQUEST_CAMERA_INFORMATION}:
+            self.cmds.handlers[cmd] = lambda c: (camera.execute(c), [])
 
     # ------------------------------------------------------------------ plumbing
     def send(self, msg) -> None:
@@ -94,6 +107,8 @@ class VehicleLink:
             state = state._replace(battery=self.state.battery)
         self.state, self.rates = state, rates
         ref, self.motors = self.ap.update(state, wall)
+        if self.camera is not None:
+            self.camera.step(state, self.ap.airborne)
         return ref, self.motors
 
     def accepts(self, msg) -> bool:
@@ -109,6 +124,11 @@ class VehicleLink:
         )
 
     def handle(self, msg, wall: float) -> None:
+        cam = self.camera
+        if cam is not None and cam.wants(msg) and msg.get_srcSystem() != self.sysid:
+            if getattr(msg, "target_system", 0) in (0, self.sysid):
+                cam.handle(msg, wall)
+            return
         if not self.accepts(msg):
             return
         self._wall = wall
@@ -168,6 +188,8 @@ class VehicleLink:
             self.send(messages.heartbeat(self))
         for m in self.mission.poll(wall):
             self.send(m)
+        if self.camera is not None:
+            self.camera.poll(wall)
         for m in self.param_srv.poll():
             self.send(m)
         for msg_id in self.telemetry.due(wall):
