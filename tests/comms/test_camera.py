@@ -181,7 +181,7 @@ def test_other_systems_and_autopilot_heartbeats_are_ignored():
 def camera_emulator(port: int, count: int = 1, extra: tuple[str, ...] = ()):
     cmd = [
         sys.executable, "-m", "sim_vehicle", "--count", str(count), "--autopilot", "ardupilot",
-        "--home", "51.5,-1.0,0", "--connect", f"udpout:127.0.0.1:{port}", "--camera", "default",
+        "--home", "51.5,-1.0,0", "--connect", f"udpout:127.0.0.1:{port}", "--camera", "boson640",
         *extra,
     ]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -203,20 +203,6 @@ def run(coro, timeout: float = 60.0):
     return asyncio.run(bounded())
 
 
-def _emulator_has_camera() -> bool:
-    try:
-        import sim_vehicle.camera  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-needs_camera = pytest.mark.skipif(
-    not _emulator_has_camera(), reason="the emulated camera (sim_vehicle.camera) is not there yet"
-)
-
-
-@needs_camera
 def test_camera_information_and_captures_from_the_emulator():
     async def main():
         port = free_udp_port()
@@ -247,7 +233,6 @@ def _camera_command(vehicle, command, *params):
     return Command(command, params, vehicle.system, CAMERA_COMPONENT, timeout=1.0, retries=5)
 
 
-@needs_camera
 def test_captures_lost_in_a_link_gap_are_recovered_by_index():
     """The emulator's traffic goes through a relay that drops everything for a few seconds
     while the camera keeps shooting; the reports of that time (and of the run's tail, which
