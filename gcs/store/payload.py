@@ -9,7 +9,7 @@ from sqlalchemy.orm import Session
 
 from gcs.store.base import StoreBase
 from gcs.store.models import CAPTURE_STATES, WRITABLE, Capture, Finding, utcnow
-from gcs.store.rows import check_choice, check_fields, to_dict
+from gcs.store.rows import check_choice, clean_fields, to_dict
 
 
 class PayloadRecords(StoreBase):
@@ -24,7 +24,13 @@ class PayloadRecords(StoreBase):
         ``reported``. ``fields``: uav, time_boot_ms, time_utc (µs), lat, lon (deg), alt (m AMSL),
         relative_alt (m), q, file_url, file_path, region, mission_item, state, error,
         footprint, analysis."""
-        check_fields("captures", fields, WRITABLE["captures"])
+        fields = clean_fields(Capture, "captures", fields, WRITABLE["captures"])
+        keys = clean_fields(
+            Capture,
+            "captures",
+            {"mission_id": mission_id, "system": system, "image_index": image_index},
+        )
+        mission_id, system, image_index = keys["mission_id"], keys["system"], keys["image_index"]
         if "state" in fields:
             check_choice("state", fields["state"], CAPTURE_STATES)
 
@@ -75,15 +81,19 @@ class PayloadRecords(StoreBase):
     ) -> list[dict[str, Any]]:
         """Replace all findings of a mission; each finding a dict of kind (required), lat, lon,
         delta_t_k, area_m2, region, captures (ids), detail. The stored findings with ids."""
+        cleaned = []
         for i, finding in enumerate(findings):
-            check_fields(f"findings[{i}]", finding, WRITABLE["findings"])
+            if not isinstance(finding, dict):
+                raise ValueError(f"findings[{i}]: expected a dict, got {finding!r:.60}")
             if not finding.get("kind"):
                 raise ValueError(f"findings[{i}]: 'kind' is required")
+            where = f"findings[{i}]"
+            cleaned.append(clean_fields(Finding, where, finding, WRITABLE["findings"]))
 
         def tx(s: Session) -> list[dict[str, Any]]:
             self._mission(s, mission_id)
             s.execute(delete(Finding).where(Finding.mission_id == mission_id))
-            rows = [Finding(mission_id=mission_id, **f) for f in findings]
+            rows = [Finding(mission_id=mission_id, **f) for f in cleaned]
             s.add_all(rows)
             return [self._stored(s, f) for f in rows]
 

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import Any
 
-from gcs.store.models import Base
+from sqlalchemy import JSON, Column, Float, Integer, String
+
+from gcs.store.models import Base, UTCDateTime
 
 
 def iso(value: datetime | None) -> str | None:
@@ -58,6 +61,49 @@ def check_fields(table: str, fields: dict[str, Any], allowed: Iterable[str]) -> 
     unknown = sorted(set(fields) - set(allowed))
     if unknown:
         raise ValueError(f"{table}: unknown field {unknown[0]!r} (writable: {', '.join(allowed)})")
+
+
+def clean_fields(
+    model: type[Base], where: str, fields: dict[str, Any], allowed: Iterable[str] | None = None
+) -> dict[str, Any]:
+    """``fields`` checked against the writable columns ``allowed`` (default: all) of ``model``
+    and coerced to their column types; ValueError naming the field otherwise."""
+    columns = model.__table__.columns
+    check_fields(where, fields, columns.keys() if allowed is None else allowed)
+
+    def label(key: str) -> str:
+        return key if where == model.__tablename__ else f"{where}.{key}"
+
+    return {key: coerce(columns[key], value, label(key)) for key, value in fields.items()}
+
+
+def coerce(column: Column[Any], value: Any, field: str) -> Any:
+    """``value`` for ``column``: ints and floats from any integral/real number (numpy too),
+    strings within the column's length, aware datetimes; None only where nullable."""
+    if value is None:
+        if not column.nullable:
+            raise ValueError(f"{field}: must not be null")
+        return None
+    kind = column.type
+    if isinstance(kind, JSON):
+        return value
+    if isinstance(kind, Integer):  # BigInteger too
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ValueError(f"{field}: expected an integer, got {value!r}")
+        return int(value)
+    if isinstance(kind, Float):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{field}: expected a number, got {value!r}")
+        return float(value)
+    if isinstance(kind, String):  # Text too
+        if not isinstance(value, str):
+            raise ValueError(f"{field}: expected a string, got {value!r}")
+        if kind.length is not None and len(value) > kind.length:
+            raise ValueError(f"{field}: longer than {kind.length} characters")
+        return value
+    if isinstance(kind, UTCDateTime):
+        return parse_time(value, field)
+    return value
 
 
 def check_choice(field: str, value: Any, choices: tuple[str, ...]) -> None:

@@ -31,7 +31,7 @@ from gcs.store.models import (
     utcnow,
 )
 from gcs.store.payload import PayloadRecords
-from gcs.store.rows import check_choice, check_fields, parse_time, to_dict
+from gcs.store.rows import check_choice, clean_fields, to_dict
 
 __all__ = ["DB_FILE", "Store", "default_progress"]
 
@@ -51,17 +51,13 @@ class Store(PayloadRecords):
     ) -> dict[str, Any]:
         """A new mission (status ``planning`` unless given); its id, times and fields."""
         check_choice("status", status, MISSION_STATUSES)
+        fields = clean_fields(
+            Mission, "missions", {"name": name, "scenario": scenario, "options": options}
+        )
 
         def tx(s: Session) -> dict[str, Any]:
             now = utcnow()
-            mission = Mission(
-                name=name,
-                status=status,
-                scenario=scenario,
-                options=options,
-                created_at=now,
-                updated_at=now,
-            )
+            mission = Mission(status=status, created_at=now, updated_at=now, **fields)
             s.add(mission)
             return self._stored(s, mission)
 
@@ -87,12 +83,9 @@ class Store(PayloadRecords):
     def update_mission(self, mission_id: int, **fields: Any) -> dict[str, Any]:
         """Set ``fields`` (name, status, scenario, options, error, started_at, ended_at; times
         as aware datetimes or ISO strings) and bump ``updated_at``; the updated mission."""
-        check_fields("missions", fields, WRITABLE["missions"])
+        fields = clean_fields(Mission, "missions", fields, WRITABLE["missions"])
         if "status" in fields:
             check_choice("status", fields["status"], MISSION_STATUSES)
-        for key in ("started_at", "ended_at"):
-            if key in fields:
-                fields[key] = parse_time(fields[key], key)
 
         def tx(s: Session) -> dict[str, Any]:
             mission = self._mission(s, mission_id)
@@ -142,7 +135,8 @@ class Store(PayloadRecords):
         """Create or update the assignment of ``uav`` in a mission. New ones start ``queued``
         with sent = total = 0 and :func:`default_progress`; ``fields`` are system, flavour,
         state, sent, total, error, progress."""
-        check_fields("assignments", fields, WRITABLE["assignments"])
+        fields = clean_fields(Assignment, "assignments", fields, WRITABLE["assignments"])
+        uav = clean_fields(Assignment, "assignments", {"uav": uav})["uav"]
         if "state" in fields:
             check_choice("state", fields["state"], ASSIGNMENT_STATES)
 
@@ -203,6 +197,8 @@ class Store(PayloadRecords):
     ) -> dict[str, Any]:
         """Record that vehicle ``system`` was seen now; ``flavour`` and ``state`` (JSON) replace
         the stored ones unless None."""
+        given = clean_fields(Vehicle, "vehicles", {"system": system, "flavour": flavour})
+        system = given["system"]
 
         def tx(s: Session) -> dict[str, Any]:
             now = utcnow()
@@ -244,10 +240,14 @@ class Store(PayloadRecords):
         detail: Any = None,
     ) -> dict[str, Any]:
         """Append an event; ``mission_id`` is not checked (events may name deleted missions)."""
+        fields = clean_fields(
+            Event,
+            "events",
+            {"kind": kind, "system": system, "mission_id": mission_id, "detail": detail},
+        )
 
         def tx(s: Session) -> dict[str, Any]:
-            row = Event(time=utcnow(), kind=kind, system=system, mission_id=mission_id)
-            row.detail = detail
+            row = Event(time=utcnow(), **fields)
             s.add(row)
             return self._stored(s, row)
 

@@ -113,3 +113,44 @@ def test_findings_bad_input_changes_nothing(store, mission):
     with pytest.raises(NotFoundError):
         store.replace_findings(4040, [{"kind": "hot_spot"}])
     assert store.list_findings(mid) == kept
+
+
+def test_values_are_coerced_to_the_column_types(store, mission):
+    import numpy as np
+
+    mid = mission["id"]
+    capture = store.upsert_capture(
+        np.int64(mid), np.int32(2), np.int64(5), lat=np.float64(50.5), time_utc=np.uint64(2**60)
+    )
+    assert capture["system"] == 2 and capture["image_index"] == 5
+    assert capture["lat"] == 50.5 and capture["time_utc"] == 2**60
+    assert type(capture["lat"]) is float and store.list_captures(mid, system=2) == [capture]
+    assert store.upsert_capture(mid, 2, 5, relative_alt=20)["relative_alt"] == 20.0
+    with pytest.raises(ValueError, match="lat: expected a number, got 'north'"):
+        store.upsert_capture(mid, 2, 5, lat="north")
+    with pytest.raises(ValueError, match="mission_item: expected an integer, got True"):
+        store.upsert_capture(mid, 2, 5, mission_item=True)
+    with pytest.raises(ValueError, match="system: expected an integer, got '2'"):
+        store.upsert_capture(mid, "2", 5)
+    with pytest.raises(ValueError, match=r"findings\[0\]\.delta_t_k: expected a number"):
+        store.replace_findings(mid, [{"kind": "hot_spot", "delta_t_k": "hot"}])
+    with pytest.raises(ValueError, match=r"findings\[0\]: expected a dict"):
+        store.replace_findings(mid, ["hot_spot"])
+
+
+def test_strings_nulls_and_ints_of_the_other_tables(store, mission):
+    mid = mission["id"]
+    with pytest.raises(ValueError, match="name: must not be null"):
+        store.update_mission(mid, name=None)
+    with pytest.raises(ValueError, match="name: longer than 200 characters"):
+        store.create_mission("x" * 201)
+    with pytest.raises(ValueError, match=r"sent: expected an integer, got 1\.5"):
+        store.set_assignment(mid, "uav1", sent=1.5)
+    with pytest.raises(ValueError, match="uav: expected a string, got 1"):
+        store.set_assignment(mid, 1)
+    with pytest.raises(ValueError, match="kind: must not be null"):
+        store.add_event(None)
+    with pytest.raises(ValueError, match="system: expected an integer"):
+        store.touch_vehicle("one")
+    assert store.get_mission(mid) == mission and store.list_assignments(mid) == []
+    assert store.list_events() == [] and store.list_vehicles() == []
