@@ -1,0 +1,108 @@
+"""``/api/missions/{id}/captures`` and ``/api/missions/{id}/report*``: the payload of a mission.
+
+The payload service (:class:`gcs.payload.service.PayloadService`) is started with the app
+(``startup``) and collects every camera's captures into the store; these routes read them:
+the capture rows, each downloaded image (PNG), and the inspection report as JSON, GeoJSON
+and HTML. The WebSocket ``capture`` / ``finding`` messages are pushed by the payload service
+through the service's hub."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query
+from fastapi import Path as PathParam
+from fastapi.responses import FileResponse, HTMLResponse
+
+from gcs.api.deps import MissionId, Svc
+from gcs.api.errors import SafeJSONResponse
+from gcs.errors import NotFoundError
+
+router = APIRouter(prefix="/api/missions", tags=["payload"])
+ERRORS: dict[int | str, dict[str, Any]] = {404: {}}
+CaptureId = Annotated[int, PathParam(ge=1, le=2**31 - 1, description="capture id")]
+
+
+async def startup(services: Any) -> None:
+    from gcs.payload.service import PayloadService
+
+    payload = PayloadService(services)
+    await payload.resume()
+
+
+async def shutdown(services: Any) -> None:
+    payload = services.extras.pop("payload", None)
+    if payload is not None:
+        await payload.close()
+
+
+async def _mission(svc: Any, mission_id: int) -> dict[str, Any]:
+    m = await asyncio.to_thread(svc.store.get_mission, mission_id)
+    if m is None:
+        raise NotFoundError(f"no mission {mission_id}")
+    return m
+
+
+@router.get("/{mission_id}/captures", responses=ERRORS)
+async def list_captures(
+    mission_id: MissionId,
+    svc: Svc,
+    system: Annotated[int | None, Query(ge=1, le=255, description="one vehicle only")] = None,
+) -> list[dict[str, Any]]:
+    """The mission's capture rows (by system, then image index): pose, state, footprint,
+    analysis (detections)."""
+    await _mission(svc, mission_id)
+    return await asyncio.to_thread(svc.store.list_captures, mission_id, system)
+
+
+@router.get(
+    "/{mission_id}/captures/{capture_id}/image",
+    responses={**ERRORS, 200: {"content": {"image/png": {}}, "description": "16-bit PNG"}},
+    response_class=FileResponse,
+)
+async def capture_image(mission_id: MissionId, capture_id: CaptureId, svc: Svc) -> FileResponse:
+    """The downloaded image (16-bit grey PNG, centi-kelvin)."""
+    await _mission(svc, mission_id)
+    row = await asyncio.to_thread(svc.store.get_capture, capture_id)
+    if row is None or row["mission_id"] != mission_id:
+        raise NotFoundError(f"mission {mission_id} has no capture {capture_id}")
+    path = Path(row["file_path"]) if row.get("file_path") else None
+    root = (Path(svc.settings.data_dir) / "captures").resolve()
+    if row["state"] != "downloaded" or path is None or not path.is_file():
+        raise NotFoundError(f"capture {capture_id} has no image yet (state {row['state']})")
+    if not path.resolve().is_relative_to(root):
+        raise NotFoundError(f"capture {capture_id}: image outside the data directory")
+    name = f"mission{mission_id}-sys{row['system']}-{row['image_index']:05d}.png"
+    return FileResponse(path, media_type="image/png", filename=name)
+
+
+async def _report(svc: Any, mission_id: int) -> dict[str, Any]:
+    from gcs.payload.pipeline import mission_report
+
+    await _mission(svc, mission_id)
+    return await asyncio.to_thread(mission_report, svc.store, mission_id)
+
+
+@router.get("/{mission_id}/report", responses=ERRORS)
+async def report_json(mission_id: MissionId, svc: Svc) -> dict[str, Any]:
+    """The inspection report: summary (coverage, findings by kind, processing time),
+    findings, per-region inspected fraction and gaps."""
+    return (await _report(svc, mission_id))["json"]
+
+
+@router.get(
+    "/{mission_id}/report.geojson",
+    responses={**ERRORS, 200: {"content": {"application/geo+json": {}}}},
+)
+async def report_geojson(mission_id: MissionId, svc: Svc) -> SafeJSONResponse:
+    """Regions, image footprints and findings as a GeoJSON FeatureCollection (WGS84)."""
+    doc = (await _report(svc, mission_id))["geojson"]
+    return SafeJSONResponse(doc, media_type="application/geo+json")
+
+
+@router.get("/{mission_id}/report.html", responses=ERRORS, response_class=HTMLResponse)
+async def report_html(mission_id: MissionId, svc: Svc) -> HTMLResponse:
+    """The report as one self-contained HTML page."""
+    return HTMLResponse((await _report(svc, mission_id))["html"])

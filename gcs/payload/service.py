@@ -1,0 +1,226 @@
+"""The payload part of the GCS service: cameras, captures, processing and reports per mission.
+
+``payload = PayloadService(services)`` (``services`` a :class:`gcs.service.Services`) plugs in
+through the service's extension points only:
+
+* ``network.message_listeners``: the camera client (:class:`gcs.comms.camera.CameraService`)
+  and the per-vehicle mission item trackers;
+* ``store.active_assignment(system)``: which mission (and UAV) a capture belongs to;
+* ``hub.publish``: ``{"type": "capture", ...}`` after each processed image and
+  ``{"type": "finding", ...}`` after a mission's findings (CONTRACTS.md section 3);
+* a hub client of its own: a ``mission`` message with status completed / failed / aborted
+  ends the mission's collection (tail probe, downloads drained) and computes its findings;
+* ``missions.camera_hook`` (when :mod:`gcs.payload.triggers` provides one): camera items in
+  the uploaded missions;
+* ``extras["payload"]``: this object, for the API routes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from pathlib import Path
+from typing import Any
+
+from gcs.comms.camera import CameraInfo, CameraService, Capture
+from gcs.geo import LocalFrame
+from gcs.payload.camera import Camera, camera_from, camera_from_information
+from gcs.payload.collector import Collector, ItemTracker, Regions
+from gcs.payload.pipeline import Pipeline, finish_mission
+from gcs.planning.types import Origin
+
+log = logging.getLogger(__name__)
+
+ENDED = ("completed", "failed", "aborted")
+TAIL_TIMEOUT_S = 20.0
+
+
+def mission_regions(scenario: dict[str, Any] | None) -> tuple[LocalFrame | None, dict[str, Any]]:
+    """(frame, {region id: WGS84 ring}) of a stored scenario (local metres with an origin)."""
+    if not scenario or not scenario.get("origin"):
+        return None, {}
+    o = scenario["origin"]
+    frame = LocalFrame(Origin(float(o["lat"]), float(o["lon"]), float(o.get("alt", 0.0))))
+    regions = {}
+    for r in scenario.get("regions") or []:
+        ring = frame.points_to_wgs84(r["polygon"], field=f"regions[{r['id']}]")
+        regions[str(r["id"])] = [(float(p[0]), float(p[1])) for p in ring]
+    return frame, regions
+
+
+class MissionPayload:
+    """Collector + pipeline of one mission."""
+
+    def __init__(self, owner: PayloadService, mission: dict[str, Any]):
+        self.owner, self.id = owner, int(mission["id"])
+        opts = mission.get("options") or {}
+        self.camera: Camera | None = camera_from(opts["camera"]) if opts.get("camera") else None
+        self.frame, self.regions = mission_regions(mission.get("scenario"))
+        store = owner.store
+        uavs = {a["system"]: a["uav"] for a in store.list_assignments(self.id) if a["system"]}
+        self.pipeline = Pipeline(
+            store, self.id, self._camera_for, frame=self.frame, on_processed=owner._processed
+        )
+        self.collector = Collector(
+            store, self.id, owner.data_dir, uavs=uavs, trackers=owner.trackers,
+            regions=Regions(self.regions), on_downloaded=self.pipeline.process,
+        )  # fmt: skip
+        self.finished: asyncio.Task | None = None
+
+    def _camera_for(self, system: int) -> Camera | None:
+        info = self.owner.infos.get(system)
+        if info is not None:
+            with contextlib.suppress(Exception):
+                return camera_from_information(
+                    {"resolution_h": info.resolution[0], "resolution_v": info.resolution[1],
+                     "sensor_size_h": info.sensor_mm[0], "sensor_size_v": info.sensor_mm[1],
+                     "focal_length": info.focal_mm},
+                    name=info.model or None,
+                )  # fmt: skip
+        return self.camera
+
+    async def finish(self) -> dict[str, Any]:
+        """Collect the tails, wait for the downloads and analyses, then findings + report."""
+        systems = set(self.collector.uavs)
+        await asyncio.gather(
+            *[self.owner._tail(s) for s in systems if s in self.owner.camera.clients]
+        )
+        await self.collector.drain()
+        result = await finish_mission(self.owner.store, self.id, self.regions, self.pipeline)
+        for f in result["findings"]:
+            self.owner.hub.publish({"type": "finding", "finding": f})
+        return result
+
+
+class PayloadService:
+    def __init__(self, services: Any, data_dir: str | Path | None = None):
+        self.services = services
+        self.store, self.hub = services.store, services.hub
+        self.data_dir = Path(data_dir or getattr(services.settings, "data_dir", "."))
+        self.infos: dict[int, CameraInfo] = {}
+        self.trackers: dict[int, ItemTracker] = {}
+        self.missions: dict[int, MissionPayload] = {}
+        self.camera = CameraService(services.network, on_capture=self._capture, on_info=self._info)
+        services.network.message_listeners.append(self._track)
+        self._client = services.hub.connect(size=4096)
+        self._tasks: set[asyncio.Task] = set()
+        self._watch = asyncio.create_task(self._watch_missions(), name="payload")
+        services.extras["payload"] = self
+        try:
+            from gcs.payload import triggers
+        except ImportError:
+            triggers = None
+        hook = getattr(triggers, "camera_hook_for_mission", None) if triggers else None
+        if hook is not None and getattr(services.missions, "camera_hook", None) is None:
+            services.missions.camera_hook = hook
+
+    # -- MAVLink side ---------------------------------------------------------------------
+    def _track(self, link: Any, msg: Any) -> None:
+        if msg.get_type() in ("GLOBAL_POSITION_INT", "MISSION_CURRENT"):
+            tracker = self.trackers.get(msg.get_srcSystem())
+            if tracker is None:
+                tracker = self.trackers[msg.get_srcSystem()] = ItemTracker()
+            tracker.listen(msg)
+
+    def _info(self, info: CameraInfo) -> None:
+        self.infos[info.system] = info
+
+    def _capture(self, cap: Capture) -> None:
+        try:
+            a = self.store.active_assignment(cap.system)
+        except Exception:
+            log.exception("capture %s/%s: no assignment lookup", cap.system, cap.image_index)
+            return
+        if a is None:
+            return  # a camera shooting outside any mission: not ours to keep
+        mp = self.mission(int(a["mission_id"]))
+        if mp is not None:
+            mp.collector.uavs.setdefault(cap.system, a["uav"])
+            mp.collector.add(cap)
+
+    async def _tail(self, system: int) -> None:
+        with contextlib.suppress(TimeoutError):
+            await self.camera.collect_all(system, timeout=TAIL_TIMEOUT_S)
+
+    # -- missions -------------------------------------------------------------------------
+    def mission(self, mission_id: int) -> MissionPayload | None:
+        mp = self.missions.get(mission_id)
+        if mp is None:
+            m = self.store.get_mission(mission_id)
+            if m is None:
+                return None
+            mp = self.missions[mission_id] = MissionPayload(self, m)
+        return mp
+
+    def _processed(self, row: dict[str, Any]) -> None:
+        self.hub.publish({"type": "capture", "capture": capture_message(row)})
+
+    async def resume(self) -> int:
+        """After a restart: download again what was reported but not downloaded."""
+        n = 0
+        for m in await asyncio.to_thread(self.store.list_missions):
+            rows = await asyncio.to_thread(self.store.list_captures, m["id"])
+            if any(r["state"] == "reported" for r in rows):
+                mp = self.mission(m["id"])
+                if mp is not None:
+                    n += await mp.collector.resume()
+        return n
+
+    async def _watch_missions(self) -> None:
+        while True:
+            msg = await self._client.next()
+            if msg.get("type") != "mission":
+                continue
+            m = msg.get("mission") or {}
+            mp = self.missions.get(m.get("id"))
+            if mp is not None and m.get("status") in ENDED and mp.finished is None:
+                mp.finished = asyncio.create_task(self._finish(mp))
+
+    async def _finish(self, mp: MissionPayload) -> None:
+        try:
+            result = await mp.finish()
+            self.services.events.record(
+                "payload_processed", mission_id=mp.id, detail=result.get("summary")
+            )
+        except Exception as exc:
+            log.exception("payload of mission %s", mp.id)
+            with contextlib.suppress(Exception):
+                self.services.events.record(
+                    "payload_failed", mission_id=mp.id, detail={"error": str(exc)}
+                )
+
+    async def finish(self, mission_id: int) -> dict[str, Any]:
+        """Findings and report of a mission now (also for one never flown by this process)."""
+        mp = self.mission(mission_id)
+        if mp is None:
+            from gcs.errors import NotFoundError
+
+            raise NotFoundError(f"no mission {mission_id}")
+        if mp.finished is not None:
+            await mp.finished
+        return await finish_mission(self.store, mission_id, mp.regions, mp.pipeline)
+
+    async def close(self) -> None:
+        self._watch.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await self._watch
+        self.services.hub.disconnect(self._client)
+        self.camera.close()
+        with contextlib.suppress(ValueError):
+            self.services.network.message_listeners.remove(self._track)
+        for mp in self.missions.values():
+            if mp.finished is not None:
+                mp.finished.cancel()
+            await mp.collector.close()
+
+
+def capture_message(row: dict[str, Any]) -> dict[str, Any]:
+    """The WebSocket ``capture`` payload of a capture row (CONTRACTS.md section 3)."""
+    return {
+        "id": row.get("id"), "mission_id": row["mission_id"], "system": row["system"],
+        "uav": row.get("uav"), "image_index": row["image_index"], "lat": row.get("lat"),
+        "lon": row.get("lon"), "footprint": row.get("footprint"), "state": row.get("state"),
+        "region": row.get("region"),
+        "detections": len((row.get("analysis") or {}).get("detections") or []),
+    }  # fmt: skip
