@@ -26,6 +26,9 @@ def register(sub) -> None:
     s.add_argument("--repeats", type=int, default=5)
     s.add_argument("--out", default="bench_out")
     s.set_defaults(func=_speed)
+    from gcs.bench.inspection import register as _register_inspection
+
+    _register_inspection(bsub)
 
 
 def _check_positive(value: int, name: str) -> None:

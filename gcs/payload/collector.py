@@ -146,7 +146,7 @@ class Collector:
         self.store, self.mission_id = store, mission_id
         self.dir = Path(data_dir) / "captures" / str(mission_id)
         self.uavs = dict(uavs or {})
-        self.trackers = dict(trackers or {})
+        self.trackers = trackers if trackers is not None else {}  # shared: filled later
         self.regions = regions or Regions()
         self.centre = centre or (lambda c: (c.lon, c.lat))
         self.on_downloaded, self.on_stored = on_downloaded, on_stored

@@ -33,6 +33,7 @@ from gcs.payload.camera import Camera, camera_from
 from gcs.payload.detect import DetectParams, detect, load_image
 from gcs.payload.findings import build_findings
 from gcs.payload.georef import footprint, pixel_to_ground
+from gcs.payload.inspected import inspected
 
 DEFAULT_PARAMS = DetectParams()
 
@@ -66,7 +67,7 @@ def analyse_image(
     """Footprint and detections of one image (CPU, blocking). ``row`` is the capture row
     (``lat``, ``lon`` deg, ``relative_alt`` m above home, ``q``). Returns ``{"footprint":
     ring, "analysis": {...}}``; each detection carries its ground ``lat``/``lon``."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     image, meta = load_image(path)
     t1 = time.perf_counter()
     cam = camera_of(row, meta, camera)
@@ -93,6 +94,7 @@ def analyse_image(
     timing = {
         "load": (t1 - t0) * 1e3, "georef": (t2 - t1 + t4 - t3) * 1e3,
         "detect": (t3 - t2) * 1e3, "total": (t4 - t0) * 1e3,
+        "cpu": (time.thread_time() - c0) * 1e3,  # this thread's CPU time: robust to a busy host
     }  # fmt: skip
     analysis = {
         "detections": detections,
@@ -183,18 +185,23 @@ def cameras_of(rows: list[dict[str, Any]], default: Camera | None = None) -> dic
 
 
 def timing_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Median / p95 / max per-image processing time (ms) of the analysed rows."""
-    totals = [
-        r["analysis"]["timing_ms"]["total"]
-        for r in rows
-        if (r.get("analysis") or {}).get("timing_ms")
+    """Per-image processing time (ms) of the analysed rows: median / p95 / max of the wall
+    time, and the median of each step and of the CPU time."""
+    timings = [
+        r["analysis"]["timing_ms"] for r in rows if (r.get("analysis") or {}).get("timing_ms")
     ]
-    if not totals:
+    if not timings:
         return {"images": 0, "median_ms": None, "p95_ms": None, "max_ms": None}
-    arr = np.asarray(totals)
+    arr = np.asarray([t["total"] for t in timings])
+    steps = {
+        f"{k}_median_ms": round(float(np.median([t[k] for t in timings if k in t])), 3)
+        for k in ("load", "georef", "detect", "cpu")
+        if any(k in t for t in timings)
+    }
     return {
-        "images": len(totals), "median_ms": round(float(np.median(arr)), 3),
+        "images": len(timings), "median_ms": round(float(np.median(arr)), 3),
         "p95_ms": round(float(np.percentile(arr, 95)), 3), "max_ms": round(float(arr.max()), 3),
+        **steps,
     }  # fmt: skip
 
 
@@ -215,8 +222,9 @@ async def finish_mission(
     pipeline: Pipeline | None = None,
 ) -> dict[str, Any]:
     """Per mission, once its images are analysed: findings (stored with
-    ``Store.replace_findings``) and the summary figures. Returns ``{"findings": [...],
-    "summary": {...}}``."""
+    ``Store.replace_findings``), what the footprints inspected of every region (``regions``:
+    id -> lon/lat ring; :func:`gcs.payload.inspected.inspected`) and the summary figures.
+    Returns ``{"findings": [...], "coverage": {...} | None, "summary": {...}}``."""
     rows = await asyncio.to_thread(store.list_captures, mission_id)
     default = None
     if pipeline is not None and isinstance(pipeline.camera, Camera):
@@ -224,11 +232,18 @@ async def finish_mission(
     t0 = time.perf_counter()
     found = await asyncio.to_thread(mission_findings, rows, regions, default)
     stored = await asyncio.to_thread(store.replace_findings, mission_id, found)
+    coverage = None
+    if regions:
+        rings = [r["footprint"] for r in rows if r.get("footprint")]
+        coverage = await asyncio.to_thread(inspected, rings, regions)
     states = {s: sum(r["state"] == s for r in rows) for s in ("reported", "downloaded", "failed")}
     summary = {
         "captures": len(rows), **states,
         "analysed": sum(1 for r in rows if r.get("analysis")),
         "findings": len(stored), "findings_ms": round((time.perf_counter() - t0) * 1e3, 1),
+        "inspected_fraction": None if coverage is None else coverage["fraction"],
+        "gaps": None if coverage is None else sum(
+            len(r["gaps"]) for r in coverage["regions"].values()),
         "processing": timing_summary(rows),
     }  # fmt: skip
-    return {"findings": stored, "summary": summary}
+    return {"findings": stored, "coverage": coverage, "summary": summary}

@@ -108,6 +108,10 @@ def test_pipeline_over_defects_stores_findings_that_match_the_truth(plant, tmp_p
     assert score["recall"] == 1.0, score
     assert score["error_m"]["median"] <= 0.5, score
     assert all(f["region"] is not None for f in findings)
+    cov = result["coverage"]  # a few images over a 2.4 ha plant: a small inspected share
+    assert 0 < cov["fraction"] < 0.2 and cov["images"] == len(rows)
+    assert result["summary"]["inspected_fraction"] == cov["fraction"]
+    assert result["summary"]["gaps"] >= len(regions)
     t = timing_summary(store.list_captures(mission))
     assert t["images"] == len(rows) and t["median_ms"] > 0
     store.close()
