@@ -187,9 +187,15 @@ export class LiveFeed {
       }
       this.onMessage(msg);
     };
-    ws.onclose = () => {
+    ws.onclose = (ev) => {
       clearInterval(this.pingTimer);
       if (this.ws === ws) this.ws = null;
+      if (ev.code === 4401 || ev.code === 4403) {
+        // the service refused the token: retrying cannot help until the token changes
+        this.stopped = true;
+        this.onState("rejected", { code: ev.code, reason: ev.reason });
+        return;
+      }
       this.retry();
     };
     ws.onerror = () => ws.close();

@@ -26,6 +26,7 @@ const state = {
   detail: null,
   picked: {}, // uav -> system chosen by the operator for the next upload
   wsOpen: false,
+  tokenRejected: false,
 };
 
 const map = new MetricMap($("map"), {
@@ -45,7 +46,7 @@ function show(id, text) {
 
 function errorText(err) {
   if (err instanceof ApiError) {
-    if (err.status === 401 || err.status === 403) tokenRejected(err);
+    if (err.status === 401 || err.status === 403) tokenRejected();
     return err.toString();
   }
   return err?.message || String(err);
@@ -54,11 +55,16 @@ function errorText(err) {
 // -- token -------------------------------------------------------------------------------
 function renderToken() {
   const token = getToken();
+  const st = !token ? "needed" : state.tokenRejected ? "rejected" : "set";
   const badge = $("token-state");
-  badge.textContent = token ? "token set" : "token needed for actions";
-  badge.classList.toggle("warn", !token);
-  badge.dataset.state = token ? "set" : "needed";
-  $("token-form").hidden = Boolean(token) && !state.tokenRejected;
+  badge.textContent = {
+    needed: "token needed for actions",
+    rejected: "token rejected: enter the one gcs serve printed",
+    set: "token set",
+  }[st];
+  badge.classList.toggle("warn", st !== "set");
+  badge.dataset.state = st;
+  $("token-form").hidden = st === "set";
   for (const b of document.querySelectorAll(".needs-token")) {
     b.disabled = !token || b.dataset.busy === "1";
     b.title = token ? "" : "token needed: open the address gcs serve printed (/?token=...)";
@@ -66,10 +72,10 @@ function renderToken() {
   if (state.detail) renderActions();
 }
 
-function tokenRejected(err) {
+/** The service refused the token (HTTP 401/403, WebSocket 4401/4403). */
+function tokenRejected() {
   state.tokenRejected = true;
-  $("token-state").textContent = err.status === 401 ? "token needed" : "token rejected";
-  $("token-form").hidden = false;
+  renderToken();
 }
 
 $("token-form").addEventListener("submit", (e) => {
@@ -355,8 +361,13 @@ const feed = new LiveFeed({
     state.wsOpen = s === "open";
     const live = $("live");
     live.dataset.state = s;
-    live.textContent =
-      s === "open" ? "live" : s === "connecting" ? "connecting…" : `offline, retry in ${(info.retryMs / 1000).toFixed(1)} s`;
+    if (s === "rejected") {
+      live.textContent = "live feed refused the token (polling)";
+      tokenRejected();
+    } else {
+      live.textContent =
+        s === "open" ? "live" : s === "connecting" ? "connecting…" : `offline, retry in ${(info.retryMs / 1000).toFixed(1)} s`;
+    }
     live.classList.toggle("warn", s !== "open");
   },
 });

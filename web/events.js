@@ -45,6 +45,7 @@ export class EventList {
       const li = document.createElement("li");
       li.setAttribute("data-testid", "event");
       li.dataset.kind = e.kind;
+      li.dataset.id = e.id;
       const time = document.createElement("time");
       const t = e.time ? new Date(e.time) : null;
       time.textContent = t && !Number.isNaN(t.getTime()) ? t.toLocaleTimeString() : "";

@@ -373,7 +373,7 @@ export class MetricMap {
     for (const st of this.shapes.starts) {
       const [px, py] = this.lonLatToPixel(st.coord);
       node("rect", { x: px - 5, y: py - 5, width: 10, height: 10, fill: st.colour, class: "start", "data-testid": "uav-start", "data-uav": st.id }, g);
-      node("text", { x: px + 8, y: py + 14, class: "start-label" }, g, st.id);
+      node("text", { x: px - 7, y: py + 16, class: "start-label end" }, g, st.id);
     }
     this.draft.current.forEach((c) => {
       const [px, py] = this.lonLatToPixel(c);
@@ -384,8 +384,12 @@ export class MetricMap {
       node("rect", { x: px - 5, y: py - 5, width: 10, height: 10, class: "draft-start", "data-testid": "draft-start" }, g);
       node("text", { x: px + 8, y: py + 14, class: "start-label" }, g, st.id);
     });
+    const placed = []; // label boxes already drawn, so close vehicles' labels stack
     for (const [system, m] of this.vehicles) {
       const [px, py] = this.lonLatToPixel([m.lon, m.lat]);
+      let dy = 0;
+      while (placed.some(([x, y]) => Math.abs(x - px) < 70 && Math.abs(y - (py + dy)) < 13) && dy < 130) dy += 13;
+      placed.push([px, py + dy]);
       const [east, north] = this.frame.toLocal(m.lon, m.lat);
       const v = node("g", {
         transform: `translate(${px.toFixed(1)} ${py.toFixed(1)})`,
@@ -398,7 +402,7 @@ export class MetricMap {
       }, g);
       node("polygon", { points: "0,-11 7,8 0,4 -7,8", fill: m.colour, transform: `rotate(${m.heading})` }, v);
       const alt = Number.isFinite(m.alt) ? ` ${m.alt.toFixed(0)} m` : "";
-      node("text", { x: 10, y: -8, class: "vehicle-label" }, v, `#${system}${m.uav ? ` ${m.uav}` : ""}${alt}`);
+      node("text", { x: 10, y: -8 + dy, class: "vehicle-label" }, v, `#${system}${m.uav ? ` ${m.uav}` : ""}${alt}`);
     }
   }
 

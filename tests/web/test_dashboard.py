@@ -1,0 +1,262 @@
+"""The dashboard in a real Chromium against a real `gcs serve` and an emulated fleet of 3:
+token handling, scenario errors, file -> plan -> upload -> fly to 100 %, and a drawn polygon
+-> plan -> upload -> start / pause / resume / abort."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+from playwright.sync_api import expect
+
+from tests.web.helpers import DATA, FLEET, TOKEN
+
+T = "[data-testid={}]".format
+
+
+def open_dashboard(page, service, token: str | None = TOKEN) -> None:
+    page.goto(service.base + (f"/?token={token}" if token else "/"))
+    expect(page.locator(T("fleet-row"))).to_have_count(FLEET)
+
+
+def detail_id(page) -> int:
+    expect(page.locator(T("detail-status"))).to_have_text("planned", timeout=60000)
+    return int(page.locator(T("mission-detail")).get_attribute("data-id"))
+
+
+def wait_status(page, status: str, timeout: float = 30000) -> None:
+    expect(page.locator(T("detail-status"))).to_have_text(status, timeout=timeout)
+
+
+def wait_verified(page, service, mid: int, timeout: float = 30000) -> None:
+    """Every UAV's upload cell reads verified (else fail with what the page and the API say)."""
+    verified = page.locator(f'{T("upload-state")}[data-state="verified"]')
+    try:
+        expect(verified).to_have_count(FLEET, timeout=timeout)
+    except AssertionError as exc:
+        shown = page.locator(T("uav-table")).inner_text().split()
+        error = page.locator(T("action-error")).inner_text()
+        api = service.get(f"/api/missions/{mid}/uploads")
+        raise AssertionError(f"{exc}\npage: {shown}\naction error: {error}\napi: {api}") from None
+
+
+def vehicle_positions(page) -> dict[str, tuple[float, float, str]]:
+    """system -> (east m, north m, drawn transform) of each vehicle marker."""
+    rows = page.eval_on_selector_all(
+        T("vehicle"),
+        "els => els.map(e => [e.dataset.system, +e.dataset.east, +e.dataset.north,"
+        " e.getAttribute('transform')])",
+    )
+    return {s: (e, n, tr) for s, e, n, tr in rows}
+
+
+def polygon_area(poly: list[list[float]]) -> float:
+    return (
+        abs(
+            sum(
+                x1 * y2 - x2 * y1
+                for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1], strict=True)
+            )
+        )
+        / 2
+    )
+
+
+def test_no_token_shows_token_needed_and_a_wrong_token_is_refused(page, service):
+    scenario = json.loads((DATA / "small_plant.json").read_text())
+    status, made = service.post("/api/missions", {"name": "by api", "scenario": scenario})
+    assert status == 201
+    open_dashboard(page, service, token=None)  # the fleet shows: GETs are open
+    state = page.locator(T("token-state"))
+    expect(state).to_have_attribute("data-state", "needed")
+    expect(state).to_contain_text("token needed")
+    expect(page.locator(T("token-form"))).to_be_visible()
+    expect(page.locator(T("live"))).to_have_attribute("data-state", "polling")
+    expect(page.locator(T("plan"))).to_be_disabled()
+    page.click(f'{T("mission-item")}[data-id="{made["id"]}"] button')  # reading is open
+    expect(page.locator(T("fig-cost"))).to_have_text(f"{made['plan']['cost']:.1f} m")
+    for action in ("upload", "start", "pause", "resume", "abort", "delete"):
+        button = page.locator(T(f"action-{action}"))
+        expect(button).to_be_disabled()
+        expect(button).to_have_attribute("title", re.compile("token needed"))
+
+    before = len(service.get("/api/missions"))
+    page.fill(T("token-input"), "not-the-token")
+    page.click(T("token-save"))
+    expect(page.locator(T("plan"))).to_be_enabled()
+    page.click(T("source-paste"))
+    page.fill(T("scenario-text"), json.dumps(scenario))
+    page.click(T("plan"))
+    expect(page.locator(T("plan-error"))).to_contain_text("403")
+    expect(state).to_have_attribute("data-state", "rejected")
+    assert len(service.get("/api/missions")) == before
+
+
+def test_bundled_plant_is_planned_exported_and_deleted(page, service):
+    open_dashboard(page, service)
+    plants = service.get("/api/plants")
+    page.click(T("source-plant"))
+    page.select_option(T("plant"), str(plants[0]["index"]))
+    page.fill(T("opt-uavs"), "2")
+    page.select_option(T("opt-pattern"), "boustrophedon")
+    page.click(T("plan"))
+    mid = detail_id(page)
+    detail = service.get(f"/api/missions/{mid}")
+    assert detail["plan"]["pattern"] == "boustrophedon"
+    expect(page.locator(T("region"))).to_have_count(plants[0]["regions"])
+    flying = [u for u in detail["plan"]["uavs"] if u["waypoints"]]
+    expect(page.locator(T("uav-path"))).to_have_count(len(flying))
+    expect(page.locator(T("uav-row"))).to_have_count(2)
+    href = page.locator(T("export-geojson")).get_attribute("href")
+    exported = page.request.get(service.base + href)
+    assert exported.status == 200
+    assert exported.json()["type"] == "FeatureCollection"
+
+    item = page.locator(f'{T("mission-item")}[data-id="{mid}"]')
+    expect(item).to_have_count(1)
+    page.click(T("action-delete"))
+    expect(page.locator(T("action-delete"))).to_have_text("Confirm delete")
+    page.click(T("action-delete"))
+    expect(item).to_have_count(0)
+    expect(page.locator(T("uav-path"))).to_have_count(0)
+    assert mid not in [m["id"] for m in service.get("/api/missions")]
+
+
+def test_bad_scenarios_show_the_services_message(page, service):
+    open_dashboard(page, service)
+    assert "token" not in page.url  # moved from the address bar to sessionStorage
+    assert page.evaluate("sessionStorage.getItem('gcs.token')") == TOKEN
+
+    bowtie = json.loads((DATA / "bowtie.json").read_text())
+    status, body = service.post("/api/missions", {"scenario": bowtie})
+    assert status == 422
+    page.click(T("source-paste"))
+    page.fill(T("scenario-text"), json.dumps(bowtie))
+    page.click(T("plan"))
+    err = page.locator(T("plan-error"))
+    expect(err).to_contain_text(f"422: {body['detail']}")
+    expect(err).to_contain_text("not a simple polygon")
+
+    page.fill(T("scenario-text"), "{not json")
+    page.click(T("plan"))
+    expect(err).to_contain_text("not JSON")
+
+    page.click(T("source-file"))
+    page.set_input_files(T("scenario-file"), str(DATA / "not_json.json"))
+    page.click(T("plan"))
+    expect(err).to_contain_text("422")
+
+
+def test_file_scenario_is_planned_uploaded_and_flown_to_100_percent(page, service, artifacts):
+    open_dashboard(page, service)
+    page.click(T("source-file"))
+    page.set_input_files(T("scenario-file"), str(DATA / "small_plant.json"))
+    page.fill(T("opt-name"), "file mission")
+    page.click(T("plan"))
+    mid = detail_id(page)
+
+    detail = service.get(f"/api/missions/{mid}")
+    flying = [u["id"] for u in detail["plan"]["uavs"] if u["waypoints"]]
+    assert len(flying) == FLEET
+    paths = page.locator(T("uav-path"))
+    expect(paths).to_have_count(len(flying))
+    drawn = sorted(paths.nth(i).get_attribute("data-uav") for i in range(len(flying)))
+    assert drawn == sorted(flying)
+    expect(page.locator(T("region"))).to_have_count(2)
+    expect(page.locator(T("fig-cost"))).to_have_text(f"{detail['plan']['cost']:.1f} m")
+    expect(page.locator(T("scale-bar"))).to_have_count(1)
+    expect(page.locator(T("north-arrow"))).to_have_count(1)
+
+    page.click(T("action-start"))  # not uploaded yet: the service refuses
+    expect(page.locator(T("action-error"))).to_contain_text("409")
+
+    page.click(T("action-upload"))
+    wait_verified(page, service, mid)
+    wait_status(page, "uploaded")
+
+    before = vehicle_positions(page)
+    assert len(before) == FLEET
+    page.click(T("action-start"))
+    page.wait_for_function(
+        """before => [...document.querySelectorAll('[data-testid=vehicle]')].filter(e => {
+             const b = before[e.dataset.system];
+             return b && Math.hypot(+e.dataset.east - b[0], +e.dataset.north - b[1]) > 8;
+           }).length === Object.keys(before).length""",
+        arg=before,
+        timeout=30000,
+    )
+    moved = vehicle_positions(page)
+    assert all(moved[s][2] != before[s][2] for s in before)  # drawn elsewhere on the map
+    expect(page.locator(T("mission-progress"))).to_have_attribute(
+        "data-value", "1.000", timeout=60000
+    )
+    wait_status(page, "completed", timeout=60000)
+    bars = page.locator(T("uav-progress"))
+    for i in range(bars.count()):
+        expect(bars.nth(i)).to_have_attribute("data-value", "1.000")
+    expect(page.locator(T("trail"))).to_have_count(FLEET)
+    ids = [
+        int(i) for i in page.eval_on_selector_all(T("event"), "els => els.map(e => e.dataset.id)")
+    ]
+    assert ids and ids == sorted(ids, reverse=True)  # newest first
+    kinds = page.eval_on_selector_all(T("event"), "els => els.map(e => e.dataset.kind)")
+    assert "mission_completed" in kinds
+    page.screenshot(path=str(artifacts / "dashboard.png"))
+
+
+def test_drawn_polygon_is_planned_and_the_flight_paused_resumed_aborted(page, service):
+    open_dashboard(page, service)
+    page.click(T("source-draw"))
+    svg = page.locator(T("map"))
+    box = svg.bounding_box()
+    side_m = 80.0
+    # zoom out until the square fits in a third of the map
+    for _ in range(10):
+        scale = float(svg.get_attribute("data-scale"))
+        if side_m * scale < 0.35 * min(box["width"], box["height"]):
+            break
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.wheel(0, 300)
+        page.wait_for_timeout(50)
+    scale = float(svg.get_attribute("data-scale"))
+    side = side_m * scale
+    first = page.locator(f'{T("vehicle")}[data-system="1"]')
+    tx, ty = (float(v) for v in first.get_attribute("transform")[10:-1].split())
+    x0, y0 = box["x"] + tx + 5 * scale, box["y"] + ty - 10 * scale  # 5 m east, 10 m north
+    page.click(T("draw-region"))
+    corners = [(x0, y0), (x0 + side, y0), (x0 + side, y0 - side), (x0, y0 - side)]
+    for x, y in corners[:-1]:
+        page.mouse.click(x, y)
+    page.mouse.dblclick(*corners[-1])
+    expect(page.locator(T("draft-region"))).to_have_count(1)
+    page.click(T("starts-fleet"))
+    expect(page.locator(T("draft-start"))).to_have_count(FLEET)
+    page.fill(T("opt-speed"), "3")
+    page.fill(T("opt-alt"), "10")
+    page.fill(T("opt-lane"), "5")
+    page.click(T("plan"))
+    mid = detail_id(page)
+
+    scenario = service.get(f"/api/missions/{mid}")["scenario"]
+    (region,) = scenario["regions"]
+    assert len(region["polygon"]) == 4
+    assert math.isclose(polygon_area(region["polygon"]), side_m**2, rel_tol=0.03)
+    start1 = next(u["start"] for u in scenario["uavs"] if u["id"] == "uav1")
+    sw = min(region["polygon"], key=lambda p: p[0] + p[1])
+    assert abs(sw[0] - start1[0] - 5) < 1.5 and abs(sw[1] - start1[1] - 10) < 1.5
+    expect(page.locator(T("region"))).to_have_count(1)
+    expect(page.locator(T("uav-path"))).to_have_count(FLEET)
+
+    page.click(T("action-upload"))
+    wait_verified(page, service, mid)
+    wait_status(page, "uploaded")
+    page.click(T("action-start"))
+    wait_status(page, "flying")
+    page.click(T("action-pause"))
+    wait_status(page, "paused")
+    page.click(T("action-resume"))
+    wait_status(page, "flying")
+    page.click(T("action-abort"))
+    wait_status(page, "aborted")
+    expect(page.locator(T("action-error"))).to_be_hidden()
