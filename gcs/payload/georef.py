@@ -9,9 +9,10 @@ Frames and units:
   pixel (its centre is (0.5, 0.5)); principal point ``(W/2, H/2)``. Its ray in the camera frame
   is ``(1, (u - cx) / f_px, (v - cy) / f_px)``, in NED ``R(q) @ d_cam``.
 * Ground: flat, at the home altitude; the camera is ``rel_alt`` metres above it.
-* Geodesy: offsets are laid out in a local ENU frame (:class:`gcs.geo.LocalFrame`, azimuthal
-  equidistant, metres): centred on the camera unless a ``frame`` is given (e.g. the plan's, to
-  skip building a projection per image). ENU x = NED east, ENU y = NED north.
+* Geodesy: ground offsets (north, east) in metres from the point below the camera are laid
+  out on the WGS84 ellipsoid as the azimuthal equidistant frame centred on the camera does
+  (geodesic of that azimuth and length), or in a given ``frame`` (:class:`gcs.geo.LocalFrame`,
+  e.g. the plan's; corrected for its grid convergence). ENU x = NED east, ENU y = NED north.
 
 Angles in radians unless a name ends in ``_deg``.
 """
@@ -25,9 +26,8 @@ import numpy as np
 from pyproj import Geod
 
 from gcs.errors import GCSError
-from gcs.geo import LocalFrame
+from gcs.geo import LocalFrame, check_lonlat
 from gcs.payload.camera import Camera
-from gcs.planning.types import Origin
 
 __all__ = [
     "GeorefError",
@@ -200,12 +200,7 @@ def ground_to_pixel(
     """Pixel ``(u, v)`` where ground points (degrees) appear; NaN for points behind the camera.
     Points outside ``[0, W] x [0, H]`` are outside the image."""
     h = _height(rel_alt)
-    fr, x0, y0, jac = _frame(frame, lat, lon)
-    gx, gy = fr.to_local(np.asarray(ground_lon, dtype=float), np.asarray(ground_lat, dtype=float))
-    dx, dy = np.asarray(gx) - x0, np.asarray(gy) - y0
-    if jac is not None:  # frame metres -> true (east, north) at the camera
-        inv = np.linalg.inv(jac)
-        dx, dy = inv[0, 0] * dx + inv[0, 1] * dy, inv[1, 0] * dx + inv[1, 1] * dy
+    dx, dy = _offsets(frame, lat, lon, ground_lat, ground_lon)
     ned = np.stack([dy, dx, np.full(np.shape(dx), h)], axis=-1)
     d_cam = ned @ rotation_matrix(q)  # R^T applied to each row
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -280,15 +275,11 @@ def _height(rel_alt: Any) -> float:
     return h
 
 
-def _frame(
-    frame: LocalFrame | None, lat: float, lon: float
-) -> tuple[LocalFrame, float, float, np.ndarray | None]:
-    """The frame, the camera's (x, y) in it and, for a frame centred elsewhere, the 2x2 map
-    from true (east, north) metres at the camera to the frame's (x, y) metres: the projection's
-    grid north turns away from true north off its centre (meridian convergence, ~1e-4 rad per
-    km at 50 deg latitude), which would shift a footprint corner by mm to cm."""
-    if frame is None:
-        return LocalFrame(Origin(float(lat), float(lon))), 0.0, 0.0, None
+def _jacobian(frame: LocalFrame, lat: float, lon: float) -> tuple[float, float, np.ndarray]:
+    """The camera's (x, y) in ``frame`` and the 2x2 map from true (east, north) metres at the
+    camera to the frame's metres: off its centre the projection's grid north turns away from
+    true north (meridian convergence, ~1e-4 rad per km at 50 deg latitude), which would shift
+    a footprint corner by mm to cm."""
     x0, y0 = frame.to_local(float(lon), float(lat))
     step = 1e-4  # degrees: ~11 m, the Jacobian by finite differences
     xe, ye = frame.to_local(float(lon) + step, float(lat))
@@ -296,17 +287,45 @@ def _frame(
     me = _GEOD.inv(lon, lat, lon + step, lat)[2]  # true metres of the steps
     mn = _GEOD.inv(lon, lat, lon, lat + step)[2]
     jac = np.array([[(xe - x0) / me, (xn - x0) / mn], [(ye - y0) / me, (yn - y0) / mn]])
-    return frame, x0, y0, jac
+    return x0, y0, jac
 
 
 def _place(
     frame: LocalFrame | None, lat: float, lon: float, east: Any, north: Any
 ) -> tuple[Any, Any]:
-    """(lon, lat) degrees of ground points ``east, north`` true metres from (lat, lon)."""
-    fr, x0, y0, jac = _frame(frame, lat, lon)
-    if jac is not None:
-        east, north = jac[0, 0] * east + jac[0, 1] * north, jac[1, 0] * east + jac[1, 1] * north
-    return fr.to_wgs84(x0 + east, y0 + north)
+    """(lon, lat) degrees of ground points ``east, north`` true metres from (lat, lon).
+    Without a frame: the WGS84 geodesic of that azimuth and length, which is exactly the
+    azimuthal equidistant frame centred on the camera (``gcs.geo.LocalFrame``), without
+    building a projection per image."""
+    check_lonlat(lon, lat, "position")
+    if frame is None:
+        e, n = np.asarray(east, dtype=float), np.asarray(north, dtype=float)
+        az = np.degrees(np.arctan2(e, n))
+        glon, glat, _ = _GEOD.fwd(np.full(e.shape, float(lon)), np.full(e.shape, float(lat)),
+                                  az, np.hypot(e, n))  # fmt: skip
+        return np.asarray(glon), np.asarray(glat)
+    x0, y0, jac = _jacobian(frame, lat, lon)
+    east, north = jac[0, 0] * east + jac[0, 1] * north, jac[1, 0] * east + jac[1, 1] * north
+    return frame.to_wgs84(x0 + east, y0 + north)
+
+
+def _offsets(
+    frame: LocalFrame | None, lat: float, lon: float, glat: Any, glon: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """True (east, north) metres from (lat, lon) to ground points (degrees)."""
+    check_lonlat(lon, lat, "position")
+    ga, go = np.asarray(glat, dtype=float), np.asarray(glon, dtype=float)
+    check_lonlat(go, ga, "ground")
+    if frame is None:
+        az, _, dist = _GEOD.inv(np.full(ga.shape, float(lon)), np.full(ga.shape, float(lat)),
+                                go, ga)  # fmt: skip
+        az = np.radians(np.asarray(az))
+        return np.asarray(dist) * np.sin(az), np.asarray(dist) * np.cos(az)
+    x0, y0, jac = _jacobian(frame, lat, lon)
+    gx, gy = frame.to_local(go, ga)
+    dx, dy = np.asarray(gx) - x0, np.asarray(gy) - y0
+    inv = np.linalg.inv(jac)  # frame metres -> true (east, north) at the camera
+    return inv[0, 0] * dx + inv[0, 1] * dy, inv[1, 0] * dx + inv[1, 1] * dy
 
 
 def _signed_area(x: np.ndarray, y: np.ndarray) -> float:
