@@ -81,9 +81,8 @@ class ImageServer:
                 headers[name.strip().lower()] = value.strip().lower()
         conn = headers.get("connection", "")
         keep = conn != "close" if version == "HTTP/1.1" else conn == "keep-alive"
-        if "content-length" in headers or "transfer-encoding" in headers:
-            await self._reply(writer, 400, b"request bodies are not accepted\n", close=True)
-            return False
+        if headers.get("content-length", "0") != "0" or "transfer-encoding" in headers:
+            keep = False  # a body we do not read: answer, then close
         if method not in ("GET", "HEAD"):
             await self._reply(writer, 405, b"only GET and HEAD\n", close=not keep,
                               extra=("Allow: GET, HEAD",))  # fmt: skip

@@ -55,7 +55,10 @@ class ImageStore:
         return f"http://127.0.0.1:{self.port}/sys{system}/{index:05d}.png"
 
     def add(self, cap: Capture) -> None:
-        self.captures[(cap.system, cap.index)] = cap
+        key = (cap.system, cap.index)
+        self.captures[key] = cap
+        with self._lock:
+            self._cache.pop(key, None)  # a restarted camera re-uses its indexes
         if self.image_dir is not None:
             self.executor.submit(self._write, cap)
 
