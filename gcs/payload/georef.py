@@ -33,6 +33,7 @@ __all__ = [
     "GeorefError",
     "euler_from_quaternion",
     "footprint",
+    "ground_offsets",
     "ground_to_pixel",
     "nadir_quaternion",
     "pixel_rays",

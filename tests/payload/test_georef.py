@@ -160,3 +160,30 @@ def test_euler_gimbal_lock_keeps_the_rotation():
     assert rotation_matrix(quaternion_from_euler(roll, pitch, yaw)) == pytest.approx(
         rotation_matrix(q), abs=1e-7
     )
+
+
+def test_same_convention_as_the_emulator_renderer():
+    """The emulated camera renders every pixel from its ground point (sim_vehicle.camera):
+    the GCS must put the same pixel on the same ground point, for any attitude."""
+    from gcs.payload.camera import PRESETS as GCS_PRESETS
+    from gcs.payload.georef import ground_offsets
+    from sim_vehicle.camera.render import Renderer, euler_to_matrix, matrix_to_quaternion
+    from sim_vehicle.camera.spec import PRESETS as SIM_PRESETS
+
+    spec = SIM_PRESETS["vuepro640"]
+    cam = GCS_PRESETS["vuepro640"]
+    assert (spec.width, spec.height, spec.sensor_w_mm, spec.focal_mm) == (
+        cam.width_px, cam.height_px, cam.sensor_w_mm, cam.focal_mm)  # fmt: skip
+    renderer = Renderer(spec, None)
+    for roll, pitch, yaw in [(0.0, -90.0, 0.0), (3.0, -75.0, 130.0), (-5.0, -95.0, -40.0)]:
+        r = euler_to_matrix(*np.radians([roll, pitch, yaw]))
+        q = matrix_to_quaternion(r)
+        assert rotation_matrix(q) == pytest.approx(r, abs=1e-12)
+        assert rotation_matrix(quaternion_from_euler(*np.radians([roll, pitch, yaw]))) == (
+            pytest.approx(r, abs=1e-12))  # fmt: skip
+        x, y, sky = renderer.ground_points((0.0, 0.0, ALT), r)
+        assert not sky.any()
+        rows, cols = np.array([0, 100, 511]), np.array([0, 320, 639])
+        north, east = ground_offsets(cam, q, ALT, cols + 0.5, rows + 0.5)  # pixel centres
+        assert east == pytest.approx(x[rows, cols], abs=2e-3)  # the renderer works in float32
+        assert north == pytest.approx(y[rows, cols], abs=2e-3)
