@@ -1,0 +1,55 @@
+"""``gcs up`` (what the README's first command runs): the service, an emulated fleet of 3 and a
+demo mission over a real plant, through the real processes and the REST API, to completed."""
+
+from __future__ import annotations
+
+import re
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from gcs.store import Store
+
+
+def _free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_up_flies_the_demo_mission_to_completed_and_prints_the_dashboard_url(tmp_path):
+    port = _free_tcp_port()
+    data = tmp_path / "data"
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs", "up", "--plant", "West Kingsmill", "--speedup", "50",
+         "--port", str(port), "--data-dir", str(data), "--token", "demo-token",
+         "--exit-when-complete", "--timeout", "180"],
+        capture_output=True, text=True, timeout=280,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout
+    url = re.search(r"Dashboard: (http://127\.0\.0\.1:(\d+)/\?token=(\S+))", out)
+    assert url, out
+    assert int(url.group(2)) == port and url.group(3) == "demo-token"
+    assert re.search(r"mission 1 planned: 5 regions", out)
+    assert "mission 1 uploaded to 3 vehicles" in out
+    assert "mission 1 completed" in out
+    # the service's store (the same file the service wrote) has it, completed, with 3 UAVs
+    store = Store.open(data)
+    mission = store.get_mission(1)
+    assert mission["status"] == "completed"
+    assigned = store.list_assignments(1)
+    assert sorted(a["system"] for a in assigned) == [1, 2, 3]
+    assert all(a["state"] == "verified" for a in assigned)
+
+
+def test_up_refuses_a_bad_uav_count_in_one_line():
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs", "up", "--uavs", "0"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "--uavs" in proc.stderr
