@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from gcs.errors import GCSError, NotFoundError, StoreError
 from gcs.store import engine as engine_mod
 from gcs.store.models import Base, Mission
-from gcs.store.rows import to_dict
+from gcs.store.rows import NotJSONError, one_line, to_dict
 
 T = TypeVar("T")
 DB_FILE = "gcs.sqlite"
@@ -73,19 +73,22 @@ class StoreBase:
                     if write:
                         session.connection(execution_options={"sqlite_immediate": True})
                     return fn(session)
+            except NotJSONError as exc:  # raised by the driver itself (psycopg)
+                raise ValueError(f"value cannot be stored: {exc}") from None
             except (GCSError, ValueError):
                 raise
             except IntegrityError as exc:
                 if retry and attempt == 0:
                     continue
-                raise StoreError(f"database constraint failed: {exc.orig}") from None
+                raise StoreError(f"database constraint failed: {one_line(exc.orig)}") from None
             except StatementError as exc:
-                if isinstance(exc.orig, TypeError | ValueError):
-                    msg = f"value cannot be stored (not JSON-able?): {exc.orig}"
-                    raise ValueError(msg) from None
-                raise StoreError(f"database error: {exc.orig}") from None
+                if isinstance(exc.orig, TypeError | ValueError):  # the JSON serialiser's
+                    raise ValueError(f"value cannot be stored: {exc.orig}") from None
+                raise StoreError(f"database error: {one_line(exc.orig)}") from None
             except SQLAlchemyError as exc:
-                raise StoreError(f"database error: {getattr(exc, 'orig', None) or exc}") from None
+                raise StoreError(
+                    f"database error: {one_line(getattr(exc, 'orig', None) or exc)}"
+                ) from None
         raise AssertionError("unreachable")
 
     @staticmethod

@@ -26,7 +26,7 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
 from gcs.errors import SchemaVersionError, StoreError
-from gcs.store.rows import dumps_json
+from gcs.store.rows import dumps_json, one_line
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 DEFAULT_BUSY_TIMEOUT_MS = 15_000
@@ -117,7 +117,7 @@ def migrate(engine: Engine, target: str = "head") -> str:
                 command.upgrade(alembic_config(conn), target)
                 revision = current_revision(conn)
     except SQLAlchemyError as exc:
-        message = str(exc.orig) if getattr(exc, "orig", None) is not None else str(exc)
+        message = one_line(exc.orig if getattr(exc, "orig", None) is not None else exc)
         url = engine.url.render_as_string(hide_password=True)
         raise StoreError(f"cannot open database {url}: {message}") from None
     assert revision is not None

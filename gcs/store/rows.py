@@ -19,6 +19,11 @@ from sqlalchemy import JSON, Column, Float, Integer, String
 from gcs.store.models import Base, UTCDateTime
 
 
+def one_line(error: object) -> str:
+    """A driver's message on one line (PostgreSQL adds DETAIL/HINT lines)."""
+    return " ".join(str(error).split())
+
+
 def iso(value: datetime | None) -> str | None:
     """``2026-12-13T15:04:05.123Z`` for an aware datetime (UTC), None for None."""
     if value is None:
@@ -111,6 +116,10 @@ def check_choice(field: str, value: Any, choices: tuple[str, ...]) -> None:
         raise ValueError(f"{field}: {value!r} is not one of {', '.join(choices)}")
 
 
+class NotJSONError(ValueError):
+    """A value of a JSON column cannot be written as JSON."""
+
+
 def _json_default(value: Any) -> Any:
     """numpy scalars and arrays, datetimes, sets and tuples-in-disguise to JSON values."""
     if hasattr(value, "tolist") and callable(value.tolist):  # numpy array or scalar
@@ -119,7 +128,7 @@ def _json_default(value: Any) -> Any:
         return iso(parse_time(value, "value"))
     if isinstance(value, set | frozenset):
         return sorted(value)
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable: {value!r:.80}")
+    raise NotJSONError(f"{type(value).__name__} is not JSON serialisable: {value!r:.80}")
 
 
 def _finite(value: Any) -> Any:
@@ -139,7 +148,7 @@ def dumps_json(value: Any) -> str:
 
     numpy values become lists and numbers, datetimes ISO strings; non-finite floats (NaN,
     ±inf) become null, as JSON has no such numbers (PostgreSQL refuses them, browsers cannot
-    parse them). Anything else that is not JSON raises TypeError.
+    parse them). Anything else that is not JSON raises :class:`NotJSONError` (a ValueError).
     """
     try:
         return json.dumps(value, allow_nan=False, default=_json_default)

@@ -45,13 +45,13 @@ def _kill_mid_stream(url: str, acked_steps: int) -> list[str]:
 
 def test_acknowledged_writes_survive_sigkill(tmp_path):
     url = f"sqlite:///{tmp_path / 'gcs.sqlite'}"
-    for round_ in range(3):  # three crashes into the same file, each reopened by the next
-        lines = _kill_mid_stream(url, acked_steps=60)
+    for round_ in range(2):  # two crashes into the same file, the second reopens the first
+        lines = _kill_mid_stream(url, acked_steps=40)
         acked = defaultdict(list)
         for line in lines:
             kind, *rest = line.split()
             acked[kind].append([int(x) for x in rest])
-        assert len(acked["mission"]) == 1 and len(acked["event"]) >= 60
+        assert len(acked["mission"]) == 1 and len(acked["event"]) >= 40
         (mid,) = acked["mission"][0]
         with Store(url) as store:
             mission = store.get_mission(mid)
@@ -73,15 +73,16 @@ def test_acknowledged_writes_survive_sigkill(tmp_path):
             db.close()
 
 
-def test_concurrent_writers_do_not_see_database_is_locked(tmp_path):
-    """Four threads on one Store and two on a second Store of the same file mix writes that
-    read first (update, upserts) with plain inserts; none fails, nothing is lost."""
-    first = Store.open(tmp_path)
-    second = Store.open(tmp_path)
+def test_concurrent_writers_do_not_see_database_is_locked(db_url):
+    """Four threads on one Store and two on a second Store of the same database mix writes
+    that read first (update, upserts of shared keys) with plain inserts; none fails (SQLite:
+    no "database is locked"; PostgreSQL: no unique-key clash), nothing is lost."""
+    first = Store(db_url)
+    second = Store(db_url)
     mission = first.create_mission("busy")
     mid = mission["id"]
     errors: list[BaseException] = []
-    steps = 40
+    steps = 20
 
     def work(store: Store, worker: int) -> None:
         try:

@@ -10,7 +10,7 @@ import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import text
+from sqlalchemy import inspect, text
 
 from gcs.errors import GCSError, SchemaVersionError, StoreError
 from gcs.store import Store
@@ -26,37 +26,44 @@ def test_head_is_0002():
     assert head_revision() == "0002"
 
 
-def test_upgrade_from_0001_keeps_the_rows(tmp_path):
-    url = _url(tmp_path)
+def test_upgrade_from_0001_keeps_the_rows(db_url):
+    """A database at 0001 with a row in each table, written as the issue-5 code wrote them, is
+    upgraded at open; every row reads back (SQLite and PostgreSQL)."""
+    url = db_url
     engine = make_engine(url)
     assert migrate(engine, "0001") == "0001"
+    utc = "+00" if engine.dialect.name == "postgresql" else ""  # SQLite keeps naive UTC
+
+    def at(clock: str) -> str:
+        return f"'2026-12-01 {clock}.000000{utc}'"
+
     with engine.begin() as conn:
-        tables = {r[0] for r in conn.exec_driver_sql("SELECT name FROM sqlite_master")}
+        tables = set(inspect(conn).get_table_names())
         assert "missions" in tables and "captures" not in tables
         conn.execute(
             text(
                 "INSERT INTO missions (name, status, scenario, options, created_at, updated_at) "
-                "VALUES ('old', 'completed', :scenario, '{\"speed\": 5}', "
-                "'2026-12-01 10:00:00.000000', '2026-12-01 11:00:00.000000')"
+                f"VALUES ('old', 'completed', :scenario, '{{\"speed\": 5}}', {at('10:00:00')}, "
+                f"{at('11:00:00')})"
             ),
             {"scenario": '{"regions": [1, 2]}'},
         )
         conn.exec_driver_sql(
             "INSERT INTO plans (mission_id, plan, geojson, created_at) "
-            "VALUES (1, '{\"origin\": [50, 0]}', 'null', '2026-12-01 10:00:01.000000')"
+            f"VALUES (1, '{{\"origin\": [50, 0]}}', 'null', {at('10:00:01')})"
         )
         conn.exec_driver_sql(
             "INSERT INTO assignments (mission_id, uav, system, flavour, state, sent, total, "
             "progress, updated_at) VALUES (1, 'uav1', 1, 'px4', 'verified', 9, 9, "
-            "'{\"fraction\": 1.0}', '2026-12-01 11:00:00.000000')"
+            f"'{{\"fraction\": 1.0}}', {at('11:00:00')})"
         )
         conn.exec_driver_sql(
             "INSERT INTO vehicles (system, flavour, first_seen, last_seen) "
-            "VALUES (1, 'px4', '2026-12-01 09:00:00.000000', '2026-12-01 11:00:00.000000')"
+            f"VALUES (1, 'px4', {at('09:00:00')}, {at('11:00:00')})"
         )
         conn.exec_driver_sql(
             "INSERT INTO events (time, kind, system, mission_id, detail) "
-            "VALUES ('2026-12-01 10:30:00.000000', 'landed', 1, 1, '{\"ok\": true}')"
+            f"VALUES ({at('10:30:00')}, 'landed', 1, 1, '{{\"ok\": true}}')"
         )
     engine.dispose()
 
@@ -100,6 +107,15 @@ def test_database_newer_than_the_code_is_a_clear_error(tmp_path):
     db = sqlite3.connect(tmp_path / "gcs.sqlite")  # untouched
     assert db.execute("SELECT version_num FROM alembic_version").fetchall() == [("0007",)]
     assert db.execute("SELECT name FROM missions").fetchall() == [("kept",)]
+
+
+def test_newer_revision_on_any_backend(db_url):
+    with Store(db_url) as store:
+        store.create_mission("kept")
+        with store.engine.begin() as conn:
+            conn.exec_driver_sql("UPDATE alembic_version SET version_num = '0100'")
+    with pytest.raises(SchemaVersionError, match="revision '0100', newer than this GCS knows"):
+        Store(db_url)
 
 
 def test_a_file_that_is_not_a_database_is_a_store_error(tmp_path):

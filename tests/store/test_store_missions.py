@@ -7,6 +7,7 @@ import sqlite3
 from datetime import UTC, datetime, timedelta
 
 import pytest
+from sqlalchemy import text
 
 from gcs.errors import NotFoundError
 from gcs.store import MISSION_STATUSES, Store
@@ -23,8 +24,8 @@ def test_open_creates_the_directory_and_a_wal_sqlite_file(tmp_path):
     assert db.execute("SELECT version_num FROM alembic_version").fetchall() == [("0002",)]
 
 
-def test_every_connection_has_the_pragmas(store):
-    with store.engine.connect() as conn:
+def test_every_connection_has_the_pragmas(sqlite_store):
+    with sqlite_store.engine.connect() as conn:
         pragma = {
             name: conn.exec_driver_sql(f"PRAGMA {name}").scalar()
             for name in ("journal_mode", "synchronous", "foreign_keys", "busy_timeout")
@@ -226,10 +227,10 @@ def test_delete_mission_cascades_but_keeps_events(store, mission):
         len(store.list_assignments(keep["id"])) == 1 and len(store.list_captures(keep["id"])) == 1
     )
     assert store.delete_mission(mid) is False
-    with sqlite3.connect(store.engine.url.database) as db:
+    with store.engine.connect() as conn:  # the rows are gone, not just hidden
         for table in ("plans", "assignments", "captures", "findings"):
-            n = db.execute(f"SELECT count(*) FROM {table} WHERE mission_id = ?", (mid,)).fetchone()
-            assert n == (0,), table
+            query = text(f"SELECT count(*) FROM {table} WHERE mission_id = :mid")
+            assert conn.execute(query, {"mid": mid}).scalar() == 0, table
 
 
 def test_times_are_utc_and_ordered(store):
