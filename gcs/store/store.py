@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import delete, func, select
+from sqlalchemy import delete, func, select, text
 from sqlalchemy.orm import Session
 
 from gcs.store.base import DB_FILE
@@ -34,6 +34,8 @@ from gcs.store.payload import PayloadRecords
 from gcs.store.rows import check_choice, clean_fields, to_dict
 
 __all__ = ["DB_FILE", "Store", "default_progress"]
+
+EVENTS_LOCK = 0x6763_7365  # PostgreSQL advisory lock key of the event log ("gcse")
 
 
 def default_progress() -> dict[str, Any]:
@@ -247,6 +249,10 @@ class Store(PayloadRecords):
         )
 
         def tx(s: Session) -> dict[str, Any]:
+            if s.get_bind().dialect.name == "postgresql":
+                # ids must become visible in order, or a reader's ``since`` cursor skips one
+                # that commits late: one event writer at a time (SQLite writers are anyway)
+                s.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": EVENTS_LOCK})
             row = Event(time=utcnow(), **fields)
             s.add(row)
             return self._stored(s, row)

@@ -106,6 +106,7 @@ def db_url(request, tmp_path):
         yield f"sqlite:///{tmp_path / 'gcs.sqlite'}"
         return
     url = request.getfixturevalue("pg_url")
+    _reset_postgres(url)  # also after tests that used pg_url directly
     yield url
     _reset_postgres(url)
 

@@ -139,3 +139,37 @@ def test_concurrent_first_opens_migrate_once(tmp_path):
         assert s.schema_version() == "0002"
         s.add_event("opened")
         s.close()
+
+
+def test_postgresql_event_writers_take_turns(pg_url):
+    """On PostgreSQL an event insert waits for the event-log lock (ids become visible in id
+    order, so ``list_events(since=...)`` never skips a late commit): while another transaction
+    holds it, add_event waits; it completes once the lock is released."""
+    import time
+
+    from sqlalchemy import create_engine
+
+    from gcs.store.store import EVENTS_LOCK
+
+    store = Store(pg_url)
+    holder = create_engine(pg_url)
+    try:
+        done: list[dict] = []
+        with holder.connect() as conn:
+            tx = conn.begin()
+            conn.exec_driver_sql(f"SELECT pg_advisory_xact_lock({EVENTS_LOCK})")
+            writer = threading.Thread(target=lambda: done.append(store.add_event("late")))
+            writer.start()
+            waiting = "SELECT count(*) FROM pg_locks WHERE locktype = 'advisory' AND NOT granted"
+            deadline = time.monotonic() + 30
+            while conn.exec_driver_sql(waiting).scalar() == 0:
+                assert time.monotonic() < deadline, "add_event never waited for the lock"
+                time.sleep(0.01)
+            assert done == []  # blocked behind the holder
+            tx.rollback()
+        writer.join(timeout=30)
+        assert [e["kind"] for e in done] == ["late"]
+        assert store.list_events()[-1]["id"] == done[0]["id"]
+    finally:
+        holder.dispose()
+        store.close()
