@@ -3,7 +3,7 @@
 // the live feed (WebSocket) updates it; without a token, or while the socket is down, the
 // open GETs are polled every few seconds instead.
 
-import { ApiError, LiveFeed, adoptTokenFromUrl, api, getToken, setToken } from "./api.js";
+import { ApiError, LiveFeed, adoptTokenFromUrl, api, getToken } from "./api.js";
 import { EventList } from "./events.js";
 import { renderFleet } from "./fleet.js";
 import { MetricMap } from "./map.js";
@@ -15,6 +15,7 @@ import {
   uavColours,
 } from "./mission.js";
 import { ScenarioForm } from "./scenario.js";
+import { TokenBox } from "./token.js";
 
 const POLL_MS = 2000;
 const $ = (id) => document.getElementById(id);
@@ -26,7 +27,6 @@ const state = {
   detail: null,
   picked: {}, // uav -> system chosen by the operator for the next upload
   wsOpen: false,
-  tokenRejected: false,
 };
 
 const map = new MetricMap($("map"), {
@@ -35,7 +35,7 @@ const map = new MetricMap($("map"), {
 });
 const form = new ScenarioForm(map, () => [...state.vehicles.values()]);
 const events = new EventList($("events"));
-window.gcsDashboard = { state, map, form }; // for the operator's console and the tests
+window.gcsDashboard = { state, map, form }; // + feed below // for the operator's console and the tests
 
 // -- messages near the actions ---------------------------------------------------------
 function show(id, text) {
@@ -46,46 +46,18 @@ function show(id, text) {
 
 function errorText(err) {
   if (err instanceof ApiError) {
-    if (err.status === 401 || err.status === 403) tokenRejected();
+    if (err.status === 401 || err.status === 403) token.reject();
     return err.toString();
   }
   return err?.message || String(err);
 }
 
 // -- token -------------------------------------------------------------------------------
+const token = new TokenBox({ onChange: () => feed.restart() });
+
 function renderToken() {
-  const token = getToken();
-  const st = !token ? "needed" : state.tokenRejected ? "rejected" : "set";
-  const badge = $("token-state");
-  badge.textContent = {
-    needed: "token needed for actions",
-    rejected: "token rejected: enter the one gcs serve printed",
-    set: "token set",
-  }[st];
-  badge.classList.toggle("warn", st !== "set");
-  badge.dataset.state = st;
-  $("token-form").hidden = st === "set";
-  for (const b of document.querySelectorAll(".needs-token")) {
-    b.disabled = !token || b.dataset.busy === "1";
-    b.title = token ? "" : "token needed: open the address gcs serve printed (/?token=...)";
-  }
-  if (state.detail) renderActions();
+  token.render();
 }
-
-/** The service refused the token (HTTP 401/403, WebSocket 4401/4403). */
-function tokenRejected() {
-  state.tokenRejected = true;
-  renderToken();
-}
-
-$("token-form").addEventListener("submit", (e) => {
-  e.preventDefault();
-  setToken($("token-input").value.trim());
-  $("token-input").value = "";
-  state.tokenRejected = false;
-  renderToken();
-  feed.restart();
-});
 
 // -- missions ----------------------------------------------------------------------------
 function renderMissions() {
@@ -140,7 +112,6 @@ function renderActions() {
   const allowed = ACTIONS_BY_STATUS[d.status] || [];
   for (const b of document.querySelectorAll("[data-action]")) {
     b.classList.toggle("suggested", allowed.includes(b.dataset.action));
-    b.disabled = !getToken() || b.dataset.busy === "1";
   }
 }
 
@@ -363,7 +334,7 @@ const feed = new LiveFeed({
     live.dataset.state = s;
     if (s === "rejected") {
       live.textContent = "live feed refused the token (polling)";
-      tokenRejected();
+      token.reject();
     } else {
       live.textContent =
         s === "open" ? "live" : s === "connecting" ? "connecting…" : `offline, retry in ${(info.retryMs / 1000).toFixed(1)} s`;
@@ -371,6 +342,8 @@ const feed = new LiveFeed({
     live.classList.toggle("warn", s !== "open");
   },
 });
+
+window.gcsDashboard.feed = feed;
 
 $("map-fit").addEventListener("click", () => map.fit());
 $("map-trails").addEventListener("click", () => map.clearTrails());

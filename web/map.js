@@ -7,13 +7,9 @@
 // labels are placed in screen pixels on every view change.
 
 import { LocalFrame, formatMetres, niceLength } from "./geo.js";
+import { PALETTE, missionShapes } from "./shapes.js";
 
 const NS = "http://www.w3.org/2000/svg";
-// matplotlib's tab10, as gcs.export colours the paths
-export const PALETTE = [
-  "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
-  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
-];
 const TRAIL_POINTS = 800; // per vehicle
 const TRAIL_STEP_M = 0.5; // a trail point every half metre moved
 
@@ -30,41 +26,6 @@ function niceUp(x) {
   const p = 10 ** Math.floor(Math.log10(x));
   for (const m of [1, 2, 5, 10]) if (m * p >= x) return m * p;
   return 10 * p;
-}
-
-/** The drawable parts of a mission detail: regions, paths and starts in lon/lat. */
-export function missionShapes(detail) {
-  const shapes = { regions: [], paths: [], starts: [], origin: null };
-  if (!detail) return shapes;
-  const gj = detail.geojson;
-  const plan = detail.plan;
-  shapes.origin = plan?.origin || gj?.properties?.origin || null;
-  if (gj && Array.isArray(gj.features)) {
-    for (const f of gj.features) {
-      const p = f.properties || {};
-      const g = f.geometry || {};
-      if (g.type === "Polygon" && (p.role === "region" || !p.role)) {
-        shapes.regions.push({ id: String(p.id ?? shapes.regions.length + 1), ring: g.coordinates[0] });
-      } else if (g.type === "LineString" && p.role === "path") {
-        shapes.paths.push({ uav: String(p.uav), colour: p.colour, coords: g.coordinates });
-      } else if (g.type === "Point" && p.role === "uav") {
-        shapes.starts.push({ id: String(p.id), colour: p.colour, coord: g.coordinates });
-      }
-    }
-  } else if (plan && plan.origin && Array.isArray(plan.uavs)) {
-    const f = new LocalFrame(plan.origin);
-    plan.uavs.forEach((u, k) => {
-      const colour = PALETTE[k % PALETTE.length];
-      shapes.starts.push({ id: u.id, colour, coord: f.toLonLat(...u.start) });
-      if (u.waypoints?.length) {
-        const coords = [u.start, ...u.waypoints].map(([x, y]) => f.toLonLat(x, y));
-        shapes.paths.push({ uav: u.id, colour, coords });
-      }
-    });
-  }
-  shapes.paths.forEach((p, k) => (p.colour ||= PALETTE[k % PALETTE.length]));
-  shapes.starts.forEach((s, k) => (s.colour ||= PALETTE[k % PALETTE.length]));
-  return shapes;
 }
 
 export class MetricMap {
@@ -232,7 +193,8 @@ export class MetricMap {
       m.heading = v.heading_deg ?? 0;
       m.uav = v.uav || null;
       m.alt = v.alt;
-      m.colour = (m.uav && uavColours[m.uav]) || PALETTE[(v.system - 1) % PALETTE.length];
+      // the colour of the path it flies; kept after the mission so the trail matches it
+      m.colour = (m.uav && uavColours[m.uav]) || m.colour || PALETTE[(v.system - 1) % PALETTE.length];
       const last = m.trail[m.trail.length - 1];
       if (!last || this.metresBetween(last, [v.lon, v.lat]) >= TRAIL_STEP_M) {
         m.trail.push([v.lon, v.lat]);

@@ -108,6 +108,27 @@ def test_bundled_plant_is_planned_exported_and_deleted(page, service):
     flying = [u for u in detail["plan"]["uavs"] if u["waypoints"]]
     expect(page.locator(T("uav-path"))).to_have_count(len(flying))
     expect(page.locator(T("uav-row"))).to_have_count(2)
+    # drag pans the map: the drawing moves with the pointer, the scale stays
+    svg = page.locator(T("map"))
+    box, scale = svg.bounding_box(), svg.get_attribute("data-scale")
+    region = page.locator(T("region")).first
+    r0 = region.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 60, cy + 40, steps=5)
+    page.mouse.up()
+    r1 = region.bounding_box()
+    assert abs(r1["x"] - r0["x"] - 60) < 1.5 and abs(r1["y"] - r0["y"] - 40) < 1.5
+    assert svg.get_attribute("data-scale") == scale
+
+    # the live feed reconnects after its socket drops
+    live = page.locator(T("live"))
+    expect(live).to_have_attribute("data-state", "open")
+    page.evaluate("window.gcsDashboard.feed.ws.close()")
+    expect(live).not_to_have_attribute("data-state", "open", timeout=3000)
+    expect(live).to_have_attribute("data-state", "open", timeout=10000)
+
     href = page.locator(T("export-geojson")).get_attribute("href")
     exported = page.request.get(service.base + href)
     assert exported.status == 200
@@ -148,6 +169,23 @@ def test_bad_scenarios_show_the_services_message(page, service):
     expect(err).to_contain_text("422")
 
 
+def test_kml_file_is_planned(page, service):
+    open_dashboard(page, service)
+    page.click(T("source-file"))
+    page.set_input_files(T("scenario-file"), str(DATA / "small_plant.kml"))
+    page.select_option(T("opt-assigner"), "exact")
+    page.click(T("plan"))
+    mid = detail_id(page)
+    expect(page.locator(T("region"))).to_have_count(2)
+    expect(page.locator(T("uav-path"))).to_have_count(FLEET)
+    expect(page.locator(T("uav-start"))).to_have_count(FLEET)
+    plan = service.get(f"/api/missions/{mid}")["plan"]
+    assert plan["assigner"] == "exact"
+    expect(page.locator(T("fig-cv"))).to_have_text(f"{plan['cv']:.2f} %")
+    cov = min(plan["coverage"].values())
+    expect(page.locator(T("fig-coverage"))).to_have_text(f"{cov * 100:.2f} %")
+
+
 def test_file_scenario_is_planned_uploaded_and_flown_to_100_percent(page, service, artifacts):
     open_dashboard(page, service)
     page.click(T("source-file"))
@@ -171,9 +209,13 @@ def test_file_scenario_is_planned_uploaded_and_flown_to_100_percent(page, servic
     page.click(T("action-start"))  # not uploaded yet: the service refuses
     expect(page.locator(T("action-error"))).to_contain_text("409")
 
+    mapping = {"uav1": 3, "uav2": 2, "uav3": 1}  # the operator's pick, not the default order
+    for uav, system in mapping.items():
+        page.select_option(f'{T("assign")}[data-uav="{uav}"]', str(system))
     page.click(T("action-upload"))
     wait_verified(page, service, mid)
     wait_status(page, "uploaded")
+    assert {u["uav"]: u["system"] for u in service.get(f"/api/missions/{mid}/uploads")} == mapping
 
     before = vehicle_positions(page)
     assert len(before) == FLEET
