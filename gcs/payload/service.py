@@ -10,8 +10,8 @@ through the service's extension points only:
   ``{"type": "finding", ...}`` after a mission's findings (CONTRACTS.md section 3);
 * a hub client of its own: a ``mission`` message with status completed / failed / aborted
   ends the mission's collection (tail probe, downloads drained) and computes its findings;
-* ``missions.camera_hook`` (when :mod:`gcs.payload.triggers` provides one): camera items in
-  the uploaded missions;
+* ``missions.camera_hook``: camera trigger items (:mod:`gcs.payload.triggers`) in the
+  uploaded missions of plans with a camera;
 * ``extras["payload"]``: this object, for the API routes.
 """
 
@@ -107,13 +107,28 @@ class PayloadService:
         self._tasks: set[asyncio.Task] = set()
         self._watch = asyncio.create_task(self._watch_missions(), name="payload")
         services.extras["payload"] = self
-        try:
-            from gcs.payload import triggers
-        except ImportError:
-            triggers = None
-        hook = getattr(triggers, "camera_hook_for_mission", None) if triggers else None
-        if hook is not None and getattr(services.missions, "camera_hook", None) is None:
-            services.missions.camera_hook = hook
+        if getattr(services.missions, "camera_hook", None) is None:
+            services.missions.camera_hook = self.camera_hook
+
+    def camera_hook(self, mission: dict[str, Any]) -> Any:
+        """The trigger items of a mission planned with a camera (the plan's camera member, else
+        the mission's ``camera``/``altitude``/``overlap`` options; None without). The
+        service does not tell which vehicles will fly it: one flavour when the fleet has one,
+        else the gimbal command both autopilots take (DO_GIMBAL_MANAGER_PITCHYAW)."""
+        from gcs.payload.camera import camera_member
+        from gcs.payload.triggers import trigger_hook
+
+        stored = self.store.get_plan(int(mission["id"])) or {}
+        plan = stored.get("plan") or {}
+        member = plan.get("camera")
+        opts = mission.get("options") or {}
+        if not isinstance(member, dict) and opts.get("camera") is not None:
+            member = camera_member(opts["camera"], opts.get("altitude"), opts.get("overlap"))
+        if not isinstance(member, dict):
+            return None
+        kinds = {v.flavour for v in self.services.network.vehicles.values()}
+        flavour = kinds.pop() if len(kinds) == 1 else "generic"
+        return trigger_hook(plan, camera_member=member, flavours=flavour)
 
     # -- MAVLink side ---------------------------------------------------------------------
     def _track(self, link: Any, msg: Any) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from gcs.store import Store
@@ -57,3 +58,117 @@ def test_captures_and_images(service, tmp_path):
         assert c.get("/api/missions/999/captures").status_code == 404
         r = c.get(f"/api/missions/{mid}/captures/0/image")
         assert r.status_code == 422
+
+
+def region_scenario(region: str = "4") -> tuple[dict, tuple[float, float]]:
+    """West Kingsmill's region ``region`` as a scenario (local metres, origin), and the first
+    UAV's start (lat, lon) for the emulator's home."""
+    from dataclasses import replace
+
+    from gcs.geo import LocalFrame
+    from gcs.scenario_io import plant_scenario
+    from gcs.service.scenarios import scenario_to_dict
+
+    sc = plant_scenario("West Kingsmill", n_uavs=1, lane_width=5.0)
+    sc = replace(sc, regions=[r for r in sc.regions if str(r.id) == region])
+    d = scenario_to_dict(sc)
+    lon, lat = LocalFrame(sc.origin).to_wgs84(*sc.uavs[0].start)
+    return d, (float(lat), float(lon))
+
+
+def camera_emulator(port: int, home, tmp_path, defects: int = 5):
+    import json
+    import subprocess
+    import sys
+
+    from gcs.scenario_io import _plants
+
+    feats = [
+        f
+        for f in _plants()["West Kingsmill Farm Solar Park"]
+        if str(f["properties"]["region"]) == "4"
+    ]
+    plant = tmp_path / "plant.geojson"
+    plant.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    cmd = [
+        sys.executable,
+        "-m",
+        "sim_vehicle",
+        "--count",
+        "1",
+        "--home",
+        f"{home[0]},{home[1]},0",
+        "--connect",
+        f"udpout:127.0.0.1:{port}",
+        "--speedup",
+        "20",
+        "--camera",
+        "boson640",
+        "--plant",
+        str(plant),
+        "--defects",
+        str(defects),
+        "--seed",
+        "5",
+        "--truth",
+        str(tmp_path / "truth.geojson"),
+    ]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.slow
+def test_a_camera_mission_through_the_api(service, tmp_path):
+    from tests.api.helpers import wait_until
+    from tests.api.test_lifecycle import Feed
+
+    svc = service()
+    scenario, home = region_scenario()
+    proc = camera_emulator(svc.link_port, home, tmp_path)
+    feed = Feed(svc.ws)
+    try:
+        with svc.client() as c:
+            wait_until(lambda: len(c.get("/api/vehicles").json()) == 1, 30, "the vehicle")
+            options = {"camera": "boson640", "altitude": 20, "overlap": {"side": 0.3, "front": 0.6}}
+            r = c.post(
+                "/api/missions", json={"name": "thermal", "scenario": scenario, "options": options}
+            )
+            assert r.status_code == 201, r.text
+            mid = r.json()["id"]
+            assert c.post(f"/api/missions/{mid}/upload", json={}).status_code == 202
+            wait_until(
+                lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 30, "uploaded"
+            )
+            assert c.post(f"/api/missions/{mid}/start").status_code == 202
+            wait_until(
+                lambda: c.get(f"/api/missions/{mid}").json()["status"] == "completed",
+                90,
+                "completed",
+            )
+            done = wait_until(
+                lambda: [
+                    e
+                    for e in c.get(f"/api/events?mission_id={mid}").json()
+                    if e["kind"] in ("payload_processed", "payload_failed")
+                ],
+                60,
+                "payload processed",
+            )
+            assert done[0]["kind"] == "payload_processed", done
+            caps = c.get(f"/api/missions/{mid}/captures").json()
+            assert len(caps) > 10 and all(x["state"] == "downloaded" for x in caps)
+            assert [x["image_index"] for x in caps] == list(range(len(caps)))
+            assert all(x["footprint"] and x["analysis"] is not None for x in caps)
+            assert all(x["uav"] == "uav1" and x["mission_item"] is not None for x in caps)
+            img = c.get(f"/api/missions/{mid}/captures/{caps[3]['id']}/image")
+            assert img.status_code == 200 and img.content.startswith(b"\x89PNG")
+            summary = done[0]["detail"]
+            assert summary["captures"] == len(caps) and summary["findings"] >= 5
+            assert summary["inspected_fraction"] >= 0.99
+        wait_until(lambda: len(feed.of("finding")) >= 5, 10, "finding messages")
+        pushed = feed.of("capture")
+        assert {m["capture"]["image_index"] for m in pushed} == set(range(len(caps)))
+        assert all(m["capture"]["mission_id"] == mid and m["capture"]["footprint"] for m in pushed)
+    finally:
+        feed.close()
+        proc.terminate()
+        proc.wait(10)
