@@ -1,4 +1,5 @@
-"""``gcs bench tables|plants|speed``: benchmarks that print figures (and write CSV/Markdown)."""
+"""``gcs bench tables|plants|speed|inspection``: benchmarks that print figures (and write
+CSV/Markdown/JSON)."""
 
 from __future__ import annotations
 
@@ -26,9 +27,21 @@ def register(sub) -> None:
     s.add_argument("--repeats", type=int, default=5)
     s.add_argument("--out", default="bench_out")
     s.set_defaults(func=_speed)
-    from gcs.bench.inspection import register as _register_inspection
-
-    _register_inspection(bsub)
+    i = bsub.add_parser("inspection", help="fly a thermal inspection of a plant on the emulator")
+    i.add_argument("--plant", default="West Kingsmill", help="bundled plant (name part or index)")
+    i.add_argument("--regions", help="comma-separated region ids to fly (default: all)")
+    i.add_argument("--uavs", type=int, default=3)
+    i.add_argument("--defects", type=int, default=12, help="seeded defects")
+    i.add_argument("--speedup", type=float, default=20.0, help="emulator sim time / wall time")
+    i.add_argument("--camera", default="boson640", help="camera preset (gcs.payload.camera)")
+    i.add_argument("--altitude", type=float, default=20.0, help="first UAV's altitude, m")
+    i.add_argument("--overlap", default="0.3,0.6", help="SIDE,FRONT fractions (default 0.3,0.6)")
+    i.add_argument("--seed", type=int, default=1)
+    i.add_argument("--gps-noise", action="store_true", help="noisy GPS in the emulator")
+    i.add_argument("--timeout", type=float, default=1800.0, help="seconds for the flight")
+    i.add_argument("--out", default="bench_out/inspection")
+    i.add_argument("--no-progress", action="store_true")
+    i.set_defaults(func=_inspection)
 
 
 def _check_positive(value: int, name: str) -> None:
@@ -67,3 +80,20 @@ def _speed(args) -> int:
     res = speed.run(repeats=args.repeats, out=Path(args.out))
     print(res["text"])
     return 0
+
+
+def _inspection(args) -> int:
+    from gcs.bench.inspection import InspectionConfig, run
+    from gcs.payload.camera import parse_overlap
+
+    cfg = InspectionConfig(
+        plant=args.plant, uavs=args.uavs, defects=args.defects, speedup=args.speedup,
+        camera=args.camera, altitude=args.altitude, seed=args.seed,
+        overlap=parse_overlap(args.overlap, "--overlap"), out=Path(args.out),
+        timeout=args.timeout, gps_noise=args.gps_noise,
+        regions=[r.strip() for r in args.regions.split(",")] if args.regions else None,
+        progress=not args.no_progress,
+    )  # fmt: skip
+    fig = run(cfg)
+    print(fig["text"])
+    return 0 if fig["complete"] else 1
