@@ -11,7 +11,16 @@ waypoint j it adds
   ``MAV_CMD_DO_MOUNT_CONTROL`` (pitch -90, MAVLink targeting) for ArduPilot;
 * after waypoint i: ``MAV_CMD_DO_SET_CAM_TRIGG_DIST(trigger_distance, 0, 1)`` (one image at once,
   then one every ``trigger_distance`` m);
-* after waypoint j: ``MAV_CMD_DO_SET_CAM_TRIGG_DIST(0)``.
+* after waypoint j: ``MAV_CMD_DO_SET_CAM_TRIGG_DIST(0)``;
+* with ``turn_images`` (default): ``DO_SET_CAM_TRIGG_DIST(trigger_distance, 0, 1)`` again
+  after every waypoint of the section where the path turns (> 30 deg), and the final
+  ``DO_SET_CAM_TRIGG_DIST(0, 0, 1)`` takes a last image as it stops. Distance triggering alone
+  leaves up to one trigger distance unseen before each turn and each section end: the outer
+  corners of a spiral's rings (lane/2 x lane/2 squares of the region) go unseen whenever the
+  trigger distance exceeds ``footprint_h / 2 - lane / 2`` (low front overlap). Measured on
+  Binsted (Boson 640 at 35 m, 3 UAVs), worst region seen without -> with them: 98.9 -> 99.8 %
+  at overlap 0.2/0.4, 99.6 -> 99.9 % at 0.3/0.6, 100 % either way at 0.7/0.8 (what is left is
+  the far corner of acute region corners, which the planner's coverage figure also misses).
 
 DO items run when the NAV item before them is reached, so the camera is on exactly from
 waypoint i to waypoint j. The trigger distance is the camera member's (computed at the first
@@ -33,10 +42,11 @@ from gcs.comms.items import MissionItem
 from gcs.errors import PlanningError
 from gcs.missions import FLAVOURS, Waypoint
 
-__all__ = ["TriggerHook", "coverage_legs", "sections", "trigger_hook"]
+__all__ = ["TriggerHook", "coverage_legs", "sections", "trigger_hook", "turns"]
 
 FRAME_MISSION = mavlink.MAV_FRAME_MISSION
 TOLERANCE = 0.05  # m: a leg this close to a region's path (or inside its polygon) is coverage
+TURN_DEG = 30.0  # a coverage waypoint turning the path by more than this gets its own image
 # follow the vehicle's heading: roll and pitch locked to the horizon, yaw in the vehicle frame
 GIMBAL_FLAGS = (
     mavlink.GIMBAL_MANAGER_FLAGS_ROLL_LOCK
@@ -64,6 +74,24 @@ def coverage_legs(points: Any, areas: Sequence[Any], tolerance: float = TOLERANC
     return out
 
 
+def turns(points: Any, min_deg: float = TURN_DEG) -> np.ndarray:
+    """Indexes of the interior vertices of ``points`` ((n, 2)) where the path turns by more
+    than ``min_deg`` degrees (zero-length legs are skipped over)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    out = []
+    last_dir = None
+    for k in range(len(pts) - 1):
+        d = pts[k + 1] - pts[k]
+        n = float(np.hypot(*d))
+        if n <= 1e-9:
+            continue
+        d = d / n
+        if last_dir is not None and float(np.dot(last_dir, d)) < math.cos(math.radians(min_deg)):
+            out.append(k)
+        last_dir = d
+    return np.asarray(out, dtype=int)
+
+
 def sections(flags: Sequence[bool]) -> list[tuple[int, int]]:
     """Runs of True legs as (first waypoint, last waypoint): legs i..j-1 -> (i, j)."""
     out, start = [], None
@@ -82,7 +110,8 @@ class TriggerHook:
     ``areas``: shapely geometries in the plan's local metres that mark coverage (the region
     paths, or the region polygons); ``trigger_distance``: metres between images;
     ``flavours``: one autopilot flavour for all UAVs or one per UAV id (picks the gimbal
-    command); ``gimbal``: False leaves the gimbal alone."""
+    command); ``gimbal``: False leaves the gimbal alone; ``turn_images``: also one image at
+    every turn and at the end of a section (see the module notes)."""
 
     def __init__(
         self,
@@ -91,6 +120,7 @@ class TriggerHook:
         flavours: str | Mapping[str, str] = "ardupilot",
         tolerance: float = TOLERANCE,
         gimbal: bool = True,
+        turn_images: bool = True,
     ):
         if not (math.isfinite(trigger_distance) and trigger_distance > 0):
             raise PlanningError(
@@ -104,6 +134,7 @@ class TriggerHook:
         self.flavours = flavours
         self.tolerance = float(tolerance)
         self.gimbal = gimbal
+        self.turn_images = turn_images
         self._cache: dict[str, tuple[Sequence[Waypoint], dict[int, tuple[list, list]]]] = {}
 
     def flavour(self, uav_id: str) -> str:
@@ -126,13 +157,19 @@ class TriggerHook:
     def _plan_route(self, uav_id: str, route: Sequence[Waypoint]) -> dict[int, tuple[list, list]]:
         flags = coverage_legs([(w.x, w.y) for w in route], self.areas, self.tolerance)
         out: dict[int, tuple[list, list]] = {}
+        xy = np.array([(w.x, w.y) for w in route], dtype=float)
         for k, (i, j) in enumerate(sections(flags)):
             before = [self.gimbal_item(uav_id)] if k == 0 and self.gimbal else []
             out.setdefault(i, ([], []))
             out[i][0].extend(before)
             out[i][1].append(trigger_item(self.trigger_distance, once=True))
+            if self.turn_images:
+                for t in turns(xy[i : j + 1]) + i:
+                    out.setdefault(int(t), ([], []))[1].append(
+                        trigger_item(self.trigger_distance, once=True)
+                    )
             out.setdefault(j, ([], []))
-            out[j][1].insert(0, trigger_item(0.0))
+            out[j][1].insert(0, trigger_item(0.0, once=self.turn_images))
         return out
 
     def gimbal_item(self, uav_id: str) -> MissionItem:

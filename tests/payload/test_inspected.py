@@ -131,3 +131,74 @@ def test_survey_footprints_cover_the_region():
     assert strip > 0 and a["gaps"]
     assert sum(g["area_m2"] for g in a["gaps"]) == pytest.approx(800 - a["inspected_m2"])
     assert all(math.isclose(g["area_m2"], strip * 20, rel_tol=1e-3) for g in a["gaps"])
+
+
+def fly_camera(mission, frame, camera, alt):
+    """The footprints a distance-triggered nadir camera takes flying ``mission`` (a
+    gcs.missions.VehicleMission), from its items alone: DO_SET_CAM_TRIGG_DIST as the emulator
+    runs it (param3 = 1: one image at once), image top along the leg."""
+    from gcs.comms.dialect import mavlink as M
+
+    wp_at = {seq: k for k, seq in enumerate(mission.waypoint_seqs)}
+    dist, travel, here, prints = 0.0, 0.0, None, []
+
+    def shoot(xy, heading):
+        lon, lat = frame.to_wgs84(float(xy[0]), float(xy[1]))
+        prints.append(footprint(camera, nadir_quaternion(heading), lat, lon, alt))
+
+    for seq, item in enumerate(mission.items):
+        if item.command == M.MAV_CMD_DO_SET_CAM_TRIGG_DIST:
+            dist, travel = item.param1, 0.0
+            if item.param3 == 1 and here is not None and dist > 0:
+                nxt = mission.waypoints[min(here + 1, len(mission.waypoints) - 1)]
+                cur = mission.waypoints[here]
+                shoot((cur.x, cur.y), math.degrees(math.atan2(nxt.x - cur.x, nxt.y - cur.y)))
+        elif seq in wp_at:
+            k = wp_at[seq]
+            if here is not None and dist > 0:  # the leg here -> k was flown with the camera on
+                a, b = mission.waypoints[here], mission.waypoints[k]
+                vec = np.array([b.x - a.x, b.y - a.y])
+                length = float(np.hypot(*vec))
+                heading = math.degrees(math.atan2(vec[0], vec[1]))
+                s = dist - travel
+                while s <= length:
+                    shoot(np.array([a.x, a.y]) + vec * s / length, heading)
+                    s += dist
+                travel = length - (s - dist)
+            here = k
+    return prints
+
+
+def test_planned_survey_inspects_every_region_of_a_real_plant():
+    """Plan with the camera, trigger items from the plan, images as the items take them: every
+    region is seen; without one UAV's images its share shows up as gaps."""
+    from gcs.missions import MissionOptions, plan_missions
+    from gcs.payload.camera import member_camera
+    from gcs.payload.triggers import trigger_hook
+    from gcs.planning.planner import plan as make_plan
+    from gcs.scenario_io import plant_scenario
+
+    sc = plant_scenario("Binsted", n_uavs=3, camera="boson640", altitude=35, overlap=(0.3, 0.6))
+    plan = make_plan(sc).to_dict()
+    cam = member_camera(plan["camera"])
+    frame = LocalFrame(sc.origin)
+    regions = {r.id: frame.points_to_wgs84(r.polygon).tolist() for r in sc.regions}
+    options = MissionOptions(altitude=35, layer_step=0)
+
+    def survey_flight(turn_images):
+        hook = trigger_hook(plan, flavours="px4")
+        hook.turn_images = turn_images
+        missions = plan_missions(plan, "px4", options, camera=hook)
+        return {m.uav_id: fly_camera(m, frame, cam, 35.0) for m in missions}
+
+    plain = inspected([p for ps in survey_flight(False).values() for p in ps], regions)
+    prints = survey_flight(True)
+    full = inspected([p for ps in prints.values() for p in ps], regions, frame=frame)
+    worst = min(r["fraction"] for r in full["regions"].values())
+    assert worst >= 0.999  # measured 99.93 %
+    assert min(r["fraction"] for r in plain["regions"].values()) < 0.998 < worst  # 99.61 %
+    assert full["images"] > plain["images"] > 500
+    part = inspected(prints["uav1"] + prints["uav3"], regions, frame=frame)
+    assert part["fraction"] < 0.9
+    missing = sum(g["area_m2"] for r in part["regions"].values() for g in r["gaps"])
+    assert missing == pytest.approx(part["area_m2"] - part["inspected_m2"], rel=0.01)

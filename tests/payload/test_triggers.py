@@ -3,6 +3,7 @@ never on in transit; the gimbal to nadir once per mission, per autopilot flavour
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -12,7 +13,7 @@ from gcs.comms.dialect import mavlink as M
 from gcs.errors import PlanningError
 from gcs.geo import LocalFrame
 from gcs.missions import mission_for_route, plan_missions
-from gcs.payload.triggers import GIMBAL_FLAGS, coverage_legs, sections, trigger_hook
+from gcs.payload.triggers import GIMBAL_FLAGS, coverage_legs, sections, trigger_hook, turns
 from gcs.planning.planner import plan as make_plan
 from gcs.planning.types import Origin
 from gcs.scenario_io import plant_scenario
@@ -64,8 +65,11 @@ def test_triggers_only_on_coverage_legs_of_a_real_plan(planned, flavour):
             n_transit += not inside
         ons = [it for it in m.items if it.command == TRIG and it.param1 > 0]
         offs = [it for it in m.items if it.command == TRIG and it.param1 == 0]
-        assert len(ons) == len(offs) >= 1
+        n_sections = sum(1 for a, b in itertools.pairwise([0.0, *legs]) if b > 0 and a == 0)
+        assert len(offs) == n_sections >= 1
+        assert len(ons) > len(offs)  # the starts, and one image at every turn
         assert all(it.param3 == 1.0 and it.param2 == 0.0 for it in ons)  # one image at once
+        assert all(it.param3 == 1.0 for it in offs)  # and a last one as it stops
         gimbal = M.MAV_CMD_DO_MOUNT_CONTROL if flavour == "ardupilot" else (
             M.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW)  # fmt: skip
         g = [i for i, it in enumerate(m.items) if it.command == gimbal]
@@ -104,12 +108,26 @@ def test_hand_made_route_sections():
     pitchyaw = (M.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, -90.0)
     assert cmds[wp[1] - 1] == pitchyaw  # before wp 1: the gimbal, once
     assert cmds[wp[1] + 1] == (TRIG, 4.0)  # after wp 1: on
-    assert cmds[wp[4] + 1] == (TRIG, 0.0)  # after wp 4: off
+    assert cmds[wp[2] + 1] == (TRIG, 4.0)  # the turns at wp 2 and 3: an image each
+    assert cmds[wp[3] + 1] == (TRIG, 4.0)
+    assert cmds[wp[4] + 1] == (TRIG, 0.0)  # after wp 4: off (with a last image)
     assert cmds[wp[6] + 1] == (TRIG, 4.0)
     assert cmds[wp[7] + 1] == (TRIG, 0.0)
     assert cmds.count(pitchyaw) == 1
-    assert sum(c == TRIG for c, _ in cmds) == 4
+    assert sum(c == TRIG for c, _ in cmds) == 6
     assert all(it.command == NAV for it in (m.items[s] for s in wp))
+    plain = trigger_hook({"camera": {"trigger_distance": 4.0}}, regions=[region])
+    plain.turn_images = False
+    m = mission_for_route("uav1", route, frame, "ardupilot", 25.0, camera=plain)
+    trig = [(it.param1, it.param3) for it in m.items if it.command == TRIG]
+    assert trig == [(4.0, 1.0), (0.0, 0.0), (4.0, 1.0), (0.0, 0.0)]
+
+
+def test_turns():
+    pts = [(0, 0), (10, 0), (20, 0.1), (20, 10), (20, 10), (10, 20), (10, 30)]
+    assert list(turns(pts)) == [2, 4, 5]  # 90 deg, 45 (over a repeated point), 45; not 0.6 deg
+    assert list(turns(pts, min_deg=60)) == [2]
+    assert list(turns([(0, 0), (1, 0)])) == []
 
 
 def test_route_starting_inside_and_repeated_waypoints():
