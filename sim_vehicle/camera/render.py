@@ -70,6 +70,12 @@ class Renderer:
     def __init__(self, spec: CameraSpec, truth: tm.PlantTruth | None, seed: int = 0) -> None:
         self.spec, self.truth = spec, truth
         f = spec.f_px
+        self._luts: dict[int, np.ndarray] = {}
+        size = spec.width * spec.height
+        # sensor noise: slices of one seeded bank at a random offset per image (a fresh draw
+        # of 0.3 M normals costs more than the rest of the noise path)
+        bank = np.random.default_rng([seed, 17]).standard_normal(4 * size, dtype=np.float32)
+        self._noise = bank * np.float32(NETD_K)
         self.du = ((np.arange(spec.width, dtype=np.float32) + 0.5) - spec.width / 2) / f
         self.dv = ((np.arange(spec.height, dtype=np.float32) + 0.5) - spec.height / 2) / f
         if truth is not None:
@@ -102,77 +108,110 @@ class Renderer:
 
         Without `rng`, no blur and no noise: the ideal radiometric scene."""
         x, y, sky = self.ground_points(pos, r)
+        shape = x.shape
+        x, y = x.ravel(), y.ravel()
         img = self._ground(x, y)
         tr = self.truth
         if tr is not None:
-            ground = ~sky
-            cx, cy = (float(x[ground].mean()), float(y[ground].mean())) if ground.any() else (0, 0)
+            ground = ~sky.ravel() if sky.any() else slice(None)
+            gx, gy = x[ground], y[ground]
+            cx, cy = (float(gx.mean()), float(gy.mean())) if gx.size else (0.0, 0.0)
             drift = np.float32(tr.drift_k(cx, cy, t))
-            x0, x1, y0, y1 = float(x.min()), float(x.max()), float(y.min()), float(y.max())
+            corners = _footprint_corners(x.reshape(shape), y.reshape(shape), sky)
             for g in tr.regions:
-                b = g.bbox
-                if b[0] > x1 or b[2] < x0 or b[1] > y1 or b[3] < y0:
-                    continue
-                self._region(g, x, y, img, drift)
-        img[sky] = SKY_K
+                if _overlaps(g, corners):
+                    self._region(g, x, y, img, drift)
+        img = img.reshape(shape)
+        if sky.any():
+            img[sky] = SKY_K
         if rng is None:
             return img
         img = _blur(img)
-        img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(NETD_K)
+        n = img.size
+        off = int(rng.integers(0, len(self._noise) - n))
+        img += self._noise[off : off + n].reshape(img.shape)
         return img
 
     def _ground(self, x, y) -> np.ndarray:
+        """Ground temperature (K) at plant-frame (x, y): base + fine and coarse texture tiles."""
+        # floor by truncation after a shift by a multiple of both tile sizes (exact floor down to
+        # x = -3.2 km; beyond, still a valid texel)
+        shift = np.float32(1 << 16)
         n, c = tm.FINE_N - 1, tm.COARSE_N - 1
-        fx = np.floor(x * np.float32(1 / tm.FINE_RES)).astype(np.int32) & n
-        fy = np.floor(y * np.float32(1 / tm.FINE_RES)).astype(np.int32) & n
+        fx = (x * np.float32(1 / tm.FINE_RES) + shift).astype(np.int32) & n
+        fy = (y * np.float32(1 / tm.FINE_RES) + shift).astype(np.int32) & n
         g = self.fine[fx, fy]
-        cx = np.floor(x * np.float32(1 / tm.COARSE_RES)).astype(np.int32) & c
-        cy = np.floor(y * np.float32(1 / tm.COARSE_RES)).astype(np.int32) & c
+        cx = (x * np.float32(1 / tm.COARSE_RES) + shift).astype(np.int32) & c
+        cy = (y * np.float32(1 / tm.COARSE_RES) + shift).astype(np.int32) & c
         g += self.coarse[cx, cy]
         g += np.float32(tm.GROUND_K)
         return g
 
     def _region(self, g: tm.RegionGrid, x, y, img, drift) -> None:
-        co, si = np.float32(g.cos), np.float32(g.sin)
-        dx, dy = x - np.float32(g.cx), y - np.float32(g.cy)
-        u = dx * co + dy * si - np.float32(g.u0)
-        v = -dx * si + dy * co - np.float32(g.v0)
-        t = np.floor(u * np.float32(1 / g.table_pitch)).astype(np.int32)
-        k = np.floor(v * np.float32(1 / g.row_pitch)).astype(np.int32)
-        du = u - t * np.float32(g.table_pitch)
-        dv = v - k * np.float32(g.row_pitch)
+        """Modules, their shadows and defects of region `g` into `img` (flat float32 arrays)."""
+        f32 = np.float32
+        co, si = f32(g.cos), f32(g.sin)
+        # grid-frame coordinates relative to the grid origin, in one pass each
+        ox = f32(g.cx + g.u0 * g.cos - g.v0 * g.sin)
+        oy = f32(g.cy + g.u0 * g.sin + g.v0 * g.cos)
+        dx, dy = x - ox, y - oy
+        u = dx * co
+        u += dy * si
+        v = dy * co
+        v -= dx * si
         rows, tabs = g.lut.shape
-        inside = (t >= 0) & (t < tabs) & (k >= -1) & (k < rows)
-        kc, tc = np.clip(k, 0, rows - 1), np.clip(t, 0, tabs - 1)
-        first = np.where(inside & (k >= 0), g.lut[kc, tc], -1)
-        along_run = du < g.table_len
-        in_table = (first >= 0) & along_run & (dv < g.depth)
-        # shadow strip north of each table: of row k (beyond it) or row k + 1 (before it)
+        tp, rp = f32(g.table_pitch), f32(g.row_pitch)
+        # floor via truncation of values shifted positive (rows start at k = -1 for shadows)
+        t = (u * (1 / tp) + f32(1)).astype(np.int32) - 1
+        k = (v * (1 / rp) + f32(2)).astype(np.int32) - 2
+        du = u - t * tp
+        dv = v - k * rp
+        ok = (t >= 0) & (t < tabs) & (k >= -1) & (k < rows) & (du < f32(g.table_len))
+        # (rows + 2) x tabs table padded with a row of -1 above and below: index k + 1
+        lut = self._padded(g)
+        cell = np.where(ok, (k + 1) * tabs + t, 0)
+        first = lut[cell]
         if g.shadow_sign > 0:
-            shade = (first >= 0) & along_run & (dv >= g.depth) & (dv < g.depth + tm.SHADOW_W)
+            shade = (dv >= f32(g.depth)) & (dv < f32(g.depth + tm.SHADOW_W))
         else:
-            nxt = np.where(inside & (k + 1 < rows), g.lut[np.clip(k + 1, 0, rows - 1), tc], -1)
-            shade = (nxt >= 0) & along_run & (dv > g.row_pitch - tm.SHADOW_W)
-        img[shade] += np.float32(tm.SHADOW_K)
-        if not in_table.any():
+            first_next = lut[np.where(ok, cell + tabs, 0)]
+            shade = (first_next >= 0) & (dv > f32(g.row_pitch - tm.SHADOW_W))
+            shade &= ok
+        if g.shadow_sign > 0:
+            shade &= first >= 0
+        np.add(img, f32(tm.SHADOW_K), out=img, where=shade)
+        in_table = (first >= 0) & (dv < f32(g.depth))
+        idx = np.flatnonzero(in_table)
+        if not len(idx):
             return
-        img[in_table] += np.float32(tm.UNDER_TABLE_K)
-        sa, sc = np.float32(g.along + g.gap), np.float32(g.across + g.gap)
-        i = np.floor(du * (1 / sa)).astype(np.int32)
-        j = np.floor(dv * (1 / sc)).astype(np.int32)
+        img[idx] += f32(tm.UNDER_TABLE_K)
+        du, dv, first = du[idx], dv[idx], first[idx]
+        sa, sc = f32(g.along + g.gap), f32(g.across + g.gap)
+        i = (du * (1 / sa)).astype(np.int32)
+        j = (dv * (1 / sc)).astype(np.int32)
         ul, vl = du - i * sa, dv - j * sc
-        on = in_table & (ul < g.along) & (vl < g.across)
-        idx = np.nonzero(on)
-        if not len(idx[0]):
+        on = np.flatnonzero((ul < f32(g.along)) & (vl < f32(g.across)))
+        if not len(on):
             return
-        m = first[idx] + j[idx] * g.n_along + i[idx]
+        m = first[on] + j[on] * g.n_along + i[on]
         vals = self.temp[m] + drift
         d = self.defect_of[m]
-        hit = np.nonzero(d >= 0)[0]
+        hit = np.flatnonzero(d >= 0)
         if len(hit):
-            a, b = (vl[idx][hit], ul[idx][hit]) if g.portrait else (ul[idx][hit], vl[idx][hit])
+            uh, vh = ul[on][hit], vl[on][hit]
+            a, b = (vh, uh) if g.portrait else (uh, vh)
             vals[hit] += self._defects(d[hit], a, b)
-        img[idx] = vals
+        img[idx[on]] = vals
+
+    def _padded(self, g: tm.RegionGrid) -> np.ndarray:
+        """The grid's table LUT with a -1 row above and below, flattened (cached per grid)."""
+        key = id(g)
+        got = self._luts.get(key)
+        if got is None:
+            tabs = g.lut.shape[1]
+            pad = np.full(tabs, -1, np.int32)
+            got = self._luts[key] = np.concatenate([pad, g.lut.ravel(), pad, pad])
+        return got
 
     def _defects(self, d: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Delta T (K) of pixels at in-module (a, b) metres of modules with defects `d`."""
@@ -191,6 +230,29 @@ class Renderer:
                 inside = (aa >= a0) & (aa < a1) & (bb >= b0) & (bb < b1)
             out[np.nonzero(sel)[0][inside]] = dfc.delta_t_k
         return out
+
+
+def _footprint_corners(x, y, sky) -> np.ndarray:
+    """Plant-frame (x, y) of the image's corner pixels (the footprint of a convex view)."""
+    idx = [(0, 0), (0, -1), (-1, -1), (-1, 0)]
+    if not any(sky[i] for i in idx):
+        return np.array([(x[i], y[i]) for i in idx], dtype=float)
+    ground = ~sky  # the horizon is in view: the bounding box of every ground point
+    if not ground.any():
+        return np.zeros((0, 2))
+    gx, gy = x[ground], y[ground]
+    x0, x1, y0, y1 = float(gx.min()), float(gx.max()), float(gy.min()), float(gy.max())
+    return np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+
+
+def _overlaps(g: tm.RegionGrid, corners: np.ndarray) -> bool:
+    """Does the footprint (its corners' bounding box in the grid frame) touch the grid?"""
+    if not len(corners):
+        return False
+    u, v = g.to_grid(corners[:, 0], corners[:, 1])
+    rows, tabs = g.lut.shape
+    u1, v1 = g.u0 + tabs * g.table_pitch, g.v0 + rows * g.row_pitch + tm.SHADOW_W
+    return u.max() >= g.u0 and u.min() <= u1 and v.max() >= g.v0 - tm.SHADOW_W and v.min() <= v1
 
 
 def _blur(img: np.ndarray) -> np.ndarray:
