@@ -32,14 +32,26 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+def _server_class(uvicorn: Any) -> type:
+    class Server(uvicorn.Server):
+        """uvicorn's server, except that SIGINT/SIGTERM are the normal way to stop (exit 0):
+        uvicorn would raise the signal again after its graceful shutdown."""
+
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            super().handle_exit(sig, frame)
+            self._captured_signals.clear()
+
+    return Server
+
+
 async def serve(settings: Any) -> int:
+    token = settings.ensure_token()
+    sock = _bind(settings.host, settings.port)  # first: a port in use fails fast
     import uvicorn
 
     from gcs.api.app import create_app
     from gcs.service import Services
 
-    token = settings.ensure_token()
-    sock = _bind(settings.host, settings.port)
     try:
         services = await Services.open(settings)
     except BaseException:
@@ -49,7 +61,7 @@ async def serve(settings: Any) -> int:
     config = uvicorn.Config(
         app, log_level="warning", lifespan="on", ws="websockets-sansio", timeout_graceful_shutdown=3
     )
-    server = uvicorn.Server(config)
+    server = _server_class(uvicorn)(config)
 
     async def announce() -> None:
         while not server.started:

@@ -13,55 +13,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import httpx
 import pytest
-import uvicorn
 
-from gcs.api.app import create_app
-from gcs.config import settings_from
-from tests.api.helpers import AUTH, HOME, TOKEN, free_port, wait_until
-
-
-class Service:
-    """The app served by uvicorn in a thread (its own event loop) on a free port."""
-
-    def __init__(self, data_dir: Path, link_port: int, **settings: Any):
-        self.port = free_port()
-        self.link_port = link_port
-        self.settings = settings_from(
-            {
-                "host": "127.0.0.1",
-                "port": self.port,
-                "links": [f"udpin:127.0.0.1:{link_port}"],
-                "data_dir": str(data_dir),
-                "token": TOKEN,
-                **settings,
-            }
-        )
-        config = uvicorn.Config(
-            create_app(self.settings),
-            host="127.0.0.1",
-            port=self.port,
-            log_level="warning",
-            ws="websockets-sansio",
-        )
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
-        self.base = f"http://127.0.0.1:{self.port}"
-        self.ws = f"ws://127.0.0.1:{self.port}/api/ws"
-
-    def start(self) -> Service:
-        self.thread.start()
-        wait_until(lambda: self.server.started or not self.thread.is_alive(), 30, "server up")
-        assert self.server.started, "the server did not start"
-        return self
-
-    def client(self, auth: bool = True) -> httpx.Client:
-        return httpx.Client(base_url=self.base, headers=AUTH if auth else {}, timeout=60.0)
-
-    def stop(self) -> None:
-        self.server.should_exit = True
-        self.thread.join(15)
+from tests.api.helpers import HOME, Service, free_port
 
 
 @pytest.fixture

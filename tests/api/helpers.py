@@ -1,10 +1,19 @@
-"""Helpers of the API tests: the token, a small scenario that flies in seconds, polling."""
+"""Helpers of the API tests: the token, a small scenario that flies in seconds, polling, and
+the service served by uvicorn in a thread."""
 
 from __future__ import annotations
 
 import socket
+import threading
 import time
+from pathlib import Path
 from typing import Any
+
+import httpx
+import uvicorn
+
+from gcs.api.app import create_app
+from gcs.config import settings_from
 
 TOKEN = "test-token-0123456789"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -37,3 +46,45 @@ def wait_until(probe: Any, timeout: float, what: str, every: float = 0.1) -> Any
             return got
         time.sleep(every)
     raise AssertionError(f"{what}: not within {timeout:g} s")
+
+
+class Service:
+    """The app served by uvicorn in a thread (its own event loop) on a free port."""
+
+    def __init__(self, data_dir: Path, link_port: int, **settings: Any):
+        self.port = free_port()
+        self.link_port = link_port
+        self.settings = settings_from(
+            {
+                "host": "127.0.0.1",
+                "port": self.port,
+                "links": [f"udpin:127.0.0.1:{link_port}"],
+                "data_dir": str(data_dir),
+                "token": TOKEN,
+                **settings,
+            }
+        )
+        config = uvicorn.Config(
+            create_app(self.settings),
+            host="127.0.0.1",
+            port=self.port,
+            log_level="warning",
+            ws="websockets-sansio",
+        )
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(target=self.server.run, daemon=True)
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.ws = f"ws://127.0.0.1:{self.port}/api/ws"
+
+    def start(self) -> Service:
+        self.thread.start()
+        wait_until(lambda: self.server.started or not self.thread.is_alive(), 30, "server up")
+        assert self.server.started, "the server did not start"
+        return self
+
+    def client(self, auth: bool = True) -> httpx.Client:
+        return httpx.Client(base_url=self.base, headers=AUTH if auth else {}, timeout=60.0)
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        self.thread.join(15)
