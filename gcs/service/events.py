@@ -19,6 +19,8 @@ log = logging.getLogger(__name__)
 # Per-link detail of what ``link_lost``/``link_restored`` already say per vehicle, and the
 # discovery chatter: kept out of the log unless asked for.
 QUIET_KINDS = frozenset({"link_lost_on", "link_restored_on"})
+# Alerts raised on every position report while they hold: logged once per vehicle per period.
+THROTTLED_S = {"cross_track": 10.0}
 
 
 class EventService:
@@ -27,6 +29,7 @@ class EventService:
         self._task: asyncio.Task | None = None
         # called with each monitor/network event (kind, system, detail) before it is stored
         self.listeners: list[Callable[[str, int | None, Any], None]] = []
+        self._last: dict[tuple[str, int | None], float] = {}
 
     def start(self) -> None:
         if self.monitor is not None:
@@ -40,12 +43,21 @@ class EventService:
                     listener(ev.kind, ev.system, ev.detail)
                 except Exception:  # a listener's bug must not stop the event log
                     log.exception("event listener failed on %s", ev.kind)
-            if ev.kind in QUIET_KINDS:
+            if ev.kind in QUIET_KINDS or self._throttled(ev.kind, ev.system, ev.time):
                 continue
             try:
                 self.record(ev.kind, ev.system, detail=ev.detail)
             except Exception:
                 log.exception("cannot store event %s", ev.kind)
+
+    def _throttled(self, kind: str, system: int | None, now: float) -> bool:
+        period = THROTTLED_S.get(kind)
+        if period is None:
+            return False
+        if now - self._last.get((kind, system), -1e18) < period:
+            return True
+        self._last[(kind, system)] = now
+        return False
 
     def record(
         self,

@@ -43,6 +43,7 @@ class MissionRecords:
         self.runs: dict[int, MissionRun] = {}  # missions being uploaded or flown
         self._notified: dict[int, float] = {}
         self._pending: set[int] = set()
+        self._summaries: dict[int, dict[str, Any] | None] = {}  # plans do not change
         fleet.mission_of = self.mission_of
 
     # -- reading ----------------------------------------------------------------------------
@@ -93,14 +94,16 @@ class MissionRecords:
 
     def list(self) -> list[dict[str, Any]]:
         out = []
-        for m in self.store.list_missions():
-            plan = self.store.get_plan(m["id"]) or {}
+        for m in self.store.list_missions(brief=True):
+            if m["id"] not in self._summaries:
+                plan = self.store.get_plan(m["id"]) or {}
+                self._summaries[m["id"]] = summary(plan.get("plan"))
             assignments = self._assignments(m["id"])
             out.append(
                 {k: m.get(k) for k in ("id", "name", "status", "created_at", "updated_at")}
                 | {
                     "progress": self._progress(m["status"], assignments),
-                    "summary": summary(plan.get("plan")),
+                    "summary": self._summaries[m["id"]],
                 }
             )
         return out
@@ -160,21 +163,22 @@ class MissionRecords:
         """Validate, plan (in a worker thread) and store a mission; returns its detail."""
 
         def work() -> tuple[Any, ...]:
-            sc, opts = load_request(**request)
+            sc, opts, camera = load_request(**request)
             plan = make_plan(sc)
+            plan_dict = plan.to_dict() | ({"camera": camera} if camera else {})
             geojson = export.to_geojson(
                 plan, sc, altitude=opts["altitude"], altitude_step=opts["layer_step"]
             )
-            return sc, opts, plan, geojson
+            return sc, opts, plan_dict, geojson
 
-        sc, opts, plan, geojson = await asyncio.to_thread(work)
+        sc, opts, plan_dict, geojson = await asyncio.to_thread(work)
         if not name:
             file = request.get("file")
             name = (file[0] if file else None) or (
                 f"plant {request['plant']}" if request.get("plant") is not None else "mission"
             )
         m = self.store.create_mission(str(name)[:200], scenario_to_dict(sc), jsonable(opts))
-        self.store.save_plan(m["id"], jsonable(plan.to_dict()), jsonable(geojson))
+        self.store.save_plan(m["id"], jsonable(plan_dict), jsonable(geojson))
         self._set_status(m["id"], "planned", "mission_created")
         return self.get(m["id"])
 
@@ -183,6 +187,7 @@ class MissionRecords:
         if m["status"] in ("uploading", "flying", "paused"):
             raise ConflictError(f"mission {mission_id} is {m['status']}; abort it first")
         self.store.delete_mission(mission_id)
+        self._summaries.pop(mission_id, None)  # SQLite may give the id to the next mission
         self.events.record(
             "mission_deleted", mission_id=None, detail={"mission": mission_id, "name": m["name"]}
         )

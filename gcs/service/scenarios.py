@@ -5,9 +5,9 @@ Options (all optional): ``pattern``, ``assigner``, ``spiral_finish``, ``order``,
 ``wp_spacing`` (m), ``lane_width`` (m, beats the file's), ``altitude`` (m above home of the
 first UAV, default 20), ``layer_step`` (m between UAV layers, default 5), ``speed`` (m/s,
 default 5), and for the payload ``camera`` (preset name or object) and ``overlap``
-(``{side, front}`` fractions). With ``camera``, the lane width comes from
-``gcs.payload.camera.lane_width_for(camera, altitude, overlap)`` when the payload module
-provides it."""
+(``{side, front}`` fractions). With ``camera``, the lane width and the plan's ``camera``
+member come from ``gcs.payload.camera.apply_camera_options(options)`` (422 "camera planning
+not available" without the payload module)."""
 
 from __future__ import annotations
 
@@ -25,25 +25,30 @@ DEFAULTS = {"altitude": 20.0, "layer_step": 5.0, "speed": 5.0}
 FILE_FORMATS = {".json": "json", ".geojson": "geojson", ".kml": "kml", ".kmz": "kmz"}
 
 
-def camera_lane_width(options: dict[str, Any]) -> float:
-    """Lane width (m) that the camera's footprint at ``altitude`` gives with ``overlap``."""
+def camera_options(options: dict[str, Any]) -> dict[str, Any]:
+    """``{"lane_width": m, "camera": plan member | None}`` for the options' ``camera`` at
+    ``altitude`` with ``overlap``, from the payload module (:mod:`gcs.payload.camera`)."""
     try:
         camera = importlib.import_module("gcs.payload.camera")
     except ImportError:
         camera = None
-    if camera is None or not hasattr(camera, "lane_width_for"):
-        raise PlanningError("camera planning not available; give lane_width", "options.camera")
-    return float(
-        camera.lane_width_for(options["camera"], options["altitude"], options.get("overlap"))
-    )
+    if camera is not None and hasattr(camera, "apply_camera_options"):
+        return dict(camera.apply_camera_options(options))
+    if camera is not None and hasattr(camera, "lane_width_for"):
+        lane = camera.lane_width_for(options["camera"], options["altitude"], options.get("overlap"))
+        return {"lane_width": float(lane), "camera": None}
+    raise PlanningError("camera planning not available; give lane_width", "options.camera")
 
 
-def complete_options(options: dict[str, Any] | None) -> dict[str, Any]:
-    """The options with defaults filled in and the camera's lane width applied."""
+def complete_options(options: dict[str, Any] | None) -> tuple[dict[str, Any], dict | None]:
+    """(the options with defaults filled in and the camera's lane width applied, the plan's
+    ``camera`` member or None)."""
     out = {**DEFAULTS, **{k: v for k, v in (options or {}).items() if v is not None}}
-    if out.get("camera") is not None and out.get("lane_width") is None:
-        out["lane_width"] = camera_lane_width(out)
-    return out
+    if out.get("camera") is None:
+        return out, None
+    applied = camera_options(out)
+    out["lane_width"] = applied["lane_width"]
+    return out, applied.get("camera")
 
 
 def load_request(
@@ -52,16 +57,17 @@ def load_request(
     uavs: int | None = None,
     file: tuple[str, bytes] | None = None,
     options: dict[str, Any] | None = None,
-) -> tuple[Scenario, dict[str, Any]]:
-    """(validated scenario, completed options) from exactly one of a scenario object (scenario
-    JSON or GeoJSON), a bundled plant, or an uploaded file (name, bytes)."""
+) -> tuple[Scenario, dict[str, Any], dict[str, Any] | None]:
+    """(validated scenario, completed options, the plan's camera member or None) from exactly
+    one of a scenario object (scenario JSON or GeoJSON), a bundled plant, or an uploaded file
+    (name, bytes)."""
     given = [
         n for n, v in (("scenario", scenario), ("plant", plant), ("file", file)) if v is not None
     ]
     if len(given) != 1:
         what = " and ".join(given) if given else "none"
         raise PlanningError(f"give exactly one of scenario, plant or file (got {what})", "scenario")
-    opts = complete_options(options)
+    opts, camera = complete_options(options)
     overrides = {k: opts[k] for k in (*PLAN_KEYS, "lane_width") if k in opts}
     if plant is not None:
         plan_opts = {k: opts[k] for k in PLAN_KEYS if k in opts}
@@ -84,7 +90,7 @@ def load_request(
             "a mission needs the scenario's origin {lat, lon} to fly it (or use GeoJSON/KML)",
             "origin",
         )
-    return sc, opts
+    return sc, opts, camera
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:

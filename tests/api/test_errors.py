@@ -109,21 +109,26 @@ def test_bad_mission_input_is_422_with_a_field(svc):
     assert r.status_code == 422 and r.json()["field"].startswith("body.options")
     r = c.post("/api/missions", data={"options": "{}"}, files={"other": ("x", b"1")})
     assert r.status_code == 422 and r.json()["field"] == "body.file"
-    # the camera option needs the payload's camera model
-    r = create(
-        c,
-        scenario={k: v for k, v in sc.items() if k != "lane_width"},
-        options={"camera": "thermal-640", "altitude": 30},
-    )
-    camera = importlib.util.find_spec("gcs.payload.camera")
-    if camera is None or not hasattr(
-        importlib.import_module("gcs.payload.camera"), "lane_width_for"
-    ):
-        assert r.status_code == 422 and r.json()["field"] == "options.camera"
+    # the camera option needs the payload's camera model; a bad camera is a 422 naming it
+    no_lane = {k: v for k, v in sc.items() if k != "lane_width"}
+    r = create(c, scenario=no_lane, options={"camera": "no-such-camera", "altitude": 30})
+    assert r.status_code == 422 and r.json()["field"].startswith("options.camera"), r.text
+    if importlib.util.find_spec("gcs.payload.camera") is None:
         assert "camera planning not available" in r.json()["detail"]
-    else:
-        assert r.status_code in (201, 422), r.text
     assert c.get("/api/missions").json() == []  # nothing was created by bad input
+
+
+def test_camera_option_gives_the_lane_width(svc):
+    camera = pytest.importorskip("gcs.payload.camera")
+    sc = {k: v for k, v in small_scenario(1, size=40).items() if k != "lane_width"}
+    options = {"camera": "boson640", "altitude": 30, "overlap": {"side": 0.6}}
+    r = create(svc.client(), scenario=sc, options=options)
+    assert r.status_code == 201, r.text
+    m = r.json()
+    expected = camera.lane_width_for("boson640", 30, {"side": 0.6})
+    assert m["plan"]["lane_width"] == pytest.approx(expected)
+    assert m["options"]["lane_width"] == pytest.approx(expected)
+    assert m["plan"]["camera"]["lane_width"] == pytest.approx(expected)
 
 
 def test_inputs_exports_and_not_found(svc):
