@@ -196,8 +196,9 @@ $("plan").addEventListener("click", async (e) => {
     try {
       const detail = await api.createMission(body);
       state.picked = {};
-      setDetail(detail, { fit: true });
+      if (form.source === "draw") form.clear(); // the plan now shows what was drawn
       form.setTool("pan");
+      setDetail(detail, { fit: true });
     } catch (err) {
       show("plan-error", errorText(err));
     }

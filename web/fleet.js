@@ -23,7 +23,7 @@ export function renderFleet(tbody, vehicles) {
   const list = [...vehicles].sort((a, b) => a.system - b.system);
   if (!list.length) {
     const tr = document.createElement("tr");
-    cell(tr, "No vehicles heard yet.", { colspan: "9", class: "hint" });
+    cell(tr, "No vehicles heard yet.", { colspan: "8", class: "hint" });
     tbody.append(tr);
     return;
   }
@@ -33,8 +33,7 @@ export function renderFleet(tbody, vehicles) {
     tr.setAttribute("data-testid", "fleet-row");
     tr.dataset.system = v.system;
     const link = v.link || {};
-    cell(tr, `#${v.system}`);
-    cell(tr, v.flavour || "?");
+    cell(tr, `#${v.system}`, { title: `autopilot: ${v.flavour || "?"}` });
     cell(tr, v.mode || "?", { "data-testid": "fleet-mode" });
     cell(tr, v.armed ? "armed" : "disarmed", { class: v.armed ? "armed" : "" });
     const batt = [num(v.battery_pct, 0, " %"), num(v.battery_v, 1, " V")].filter((x) => x !== "–");

@@ -220,15 +220,16 @@ export class MetricMap {
     return Math.hypot(x2 - x1, y2 - y1);
   }
 
-  /** Zoom to show the mission, the drawing and the vehicles. */
+  /** Zoom to show the mission and the drawing; the vehicles too when there is no mission. */
   fit() {
     const pts = [];
     for (const r of this.shapes.regions) pts.push(...r.ring);
     for (const p of this.shapes.paths) pts.push(...p.coords);
     for (const s of this.shapes.starts) pts.push(s.coord);
+    const mission = pts.length > 0;
     for (const r of this.draft.regions) pts.push(...r.ring);
     pts.push(...this.draft.current, ...this.draft.starts.map((s) => s.coord));
-    for (const v of this.vehicles.values()) pts.push([v.lon, v.lat]);
+    if (!mission) for (const v of this.vehicles.values()) pts.push([v.lon, v.lat]);
     if (!pts.length) return;
     const xy = pts.map(([lon, lat]) => this.frame.toLocal(lon, lat));
     const xs = xy.map((p) => p[0]);
@@ -237,8 +238,8 @@ export class MetricMap {
     this.view.cx = (x0 + x1) / 2;
     this.view.cy = (y0 + y1) / 2;
     this.view.scale = Math.min(
-      (this.w * 0.85) / Math.max(x1 - x0, 20),
-      (this.h * 0.85) / Math.max(y1 - y0, 20),
+      (this.w * 0.8) / Math.max(x1 - x0, 20),
+      (this.h * 0.8) / Math.max(y1 - y0, 20),
     );
     this.renderView();
   }
@@ -332,10 +333,14 @@ export class MetricMap {
       const [px, py] = this.centroidPixel(r.ring);
       node("text", { x: px, y: py, class: "region-label" }, g, r.id);
     }
+    const startLabels = [];
     for (const st of this.shapes.starts) {
       const [px, py] = this.lonLatToPixel(st.coord);
       node("rect", { x: px - 5, y: py - 5, width: 10, height: 10, fill: st.colour, class: "start", "data-testid": "uav-start", "data-uav": st.id }, g);
-      node("text", { x: px - 7, y: py + 16, class: "start-label end" }, g, st.id);
+      let dy = 0;
+      while (startLabels.some(([x, y]) => Math.abs(x - px) < 40 && Math.abs(y - (py + dy)) < 12) && dy < 120) dy += 12;
+      startLabels.push([px, py + dy]);
+      node("text", { x: px - 7, y: py + 16 + dy, class: "start-label end" }, g, st.id);
     }
     this.draft.current.forEach((c) => {
       const [px, py] = this.lonLatToPixel(c);
@@ -383,10 +388,10 @@ export class MetricMap {
   renderChrome() {
     const g = this.gChrome;
     g.replaceChildren();
-    // scale bar, bottom left
+    // scale bar, bottom right (above the grid's labels)
     const len = niceLength(140 / this.view.scale);
     const px = len * this.view.scale;
-    const x0 = 16;
+    const x0 = this.w - 22 - px;
     const y0 = this.h - 26;
     node("rect", { x: x0 - 6, y: y0 - 20, width: px + 12, height: 30, class: "chrome-bg" }, g);
     node("path", { d: `M${x0},${y0 - 5} V${y0} H${x0 + px} V${y0 - 5}`, class: "scale-bar", "data-testid": "scale-bar" }, g);

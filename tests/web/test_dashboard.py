@@ -247,7 +247,7 @@ def test_file_scenario_is_planned_uploaded_and_flown_to_100_percent(page, servic
     page.screenshot(path=str(artifacts / "dashboard.png"))
 
 
-def test_drawn_polygon_is_planned_and_the_flight_paused_resumed_aborted(page, service):
+def test_drawn_polygon_is_planned_and_the_flight_paused_resumed_aborted(page, service, artifacts):
     open_dashboard(page, service)
     page.click(T("source-draw"))
     svg = page.locator(T("map"))
@@ -290,15 +290,26 @@ def test_drawn_polygon_is_planned_and_the_flight_paused_resumed_aborted(page, se
     expect(page.locator(T("region"))).to_have_count(1)
     expect(page.locator(T("uav-path"))).to_have_count(FLEET)
 
+    page.evaluate(
+        """() => { window.uploadTexts = new Set(); new MutationObserver(() => {
+             for (const e of document.querySelectorAll('[data-testid=upload-state]'))
+               window.uploadTexts.add(e.textContent);
+           }).observe(document.getElementById('uav-body'),
+                      {subtree: true, childList: true, characterData: true}); }"""
+    )
     page.click(T("action-upload"))
     wait_verified(page, service, mid)
     wait_status(page, "uploaded")
+    seen = set(page.evaluate("[...window.uploadTexts]"))
+    steps = [t for t in seen if t == "queued" or re.fullmatch(r"uploading \d+/\d+", t)]
+    assert steps, f"only the final upload state was shown: {seen}"
     page.click(T("action-start"))
     wait_status(page, "flying")
     page.click(T("action-pause"))
     wait_status(page, "paused")
     page.click(T("action-resume"))
     wait_status(page, "flying")
+    page.screenshot(path=str(artifacts / "dashboard-drawn.png"))
     page.click(T("action-abort"))
     wait_status(page, "aborted")
     expect(page.locator(T("action-error"))).to_be_hidden()
