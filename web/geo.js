@@ -1,6 +1,7 @@
 // WGS84 degrees <-> local metres (x east, y north) around an origin, equirectangular with the
-// ellipsoid's local radii of curvature at the origin's latitude. Over a PV plant (a few km)
-// it agrees with the service's azimuthal equidistant frame to well under a metre.
+// ellipsoid's local radii of curvature at the origin's latitude. It departs from the service's
+// azimuthal equidistant frame (gcs.geo) by 0.03 m at 500 m from the origin, 0.1 m at 1 km and
+// 0.4 m at 2 km (checked against pyproj at 50.8 N): plenty for drawing a plant.
 
 const A = 6378137.0; // WGS84 semi-major axis, m
 const E2 = 6.69437999014e-3; // WGS84 first eccentricity squared
