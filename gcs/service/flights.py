@@ -37,9 +37,10 @@ def new_progress(status: str = "pending") -> dict[str, Any]:
 
 class MissionRun:
     """``missions``: the UAVs' VehicleMissions; ``assignments``: uav -> assignment dict (kept
-    in step with the store); ``persist(uav)`` writes one assignment, ``on_change()`` tells
-    the service that something changed; ``lost_grace_s``: how long a vehicle may be silent
-    before its flight (and so the mission) fails."""
+    in step with the store); ``persist(uav)`` writes one assignment; ``on_change(now)`` tells
+    the service that something changed (``now``: tell the clients at once, else throttled);
+    ``lost_grace_s``: how long a vehicle may be silent before its flight (and so the mission)
+    fails."""
 
     def __init__(
         self,
@@ -50,7 +51,7 @@ class MissionRun:
         network: Network,
         monitor: Monitor,
         persist: Callable[[str], None],
-        on_change: Callable[[], None],
+        on_change: Callable[[bool], None],
         lost_grace_s: float = 30.0,
     ):
         self.mission_id = mission_id
@@ -79,15 +80,11 @@ class MissionRun:
         a, items = self.assignments[uav], self.missions[uav].items
         a.update(state="uploading", sent=0, total=len(items), error=None)
         self.persist(uav)
-        self.on_change()
-        last = [0.0]
+        self.on_change(True)
 
         def progress(sent: int, total: int) -> None:
             a["sent"], a["total"] = sent, total
-            now = time.monotonic()
-            if sent == 1 or now - last[0] >= 0.1:  # the first item always shows
-                last[0] = now
-                self.on_change()
+            self.on_change(sent == 1)  # the first item always shows, the rest throttled
 
         try:
             vehicle = self.network.vehicles.get(self.system(uav))
@@ -101,7 +98,7 @@ class MissionRun:
             log.exception("upload of %s failed", uav)
             a.update(state="failed", error=f"internal error: {type(exc).__name__}: {exc}")
         self.persist(uav)
-        self.on_change()
+        self.on_change(True)
 
     # -- flight -----------------------------------------------------------------------------
     async def fly(self, start: bool = True) -> str | None:
@@ -199,7 +196,7 @@ class MissionRun:
             ended = all(f.status != "flying" for f in self.flights.values())
             failed = [u for u, f in self.flights.items() if f.status == "failed"]
             if changed:
-                self.on_change()
+                self.on_change(False)
             if ended or failed or (changed and now - last_persist >= PERSIST_S):
                 for uav in self.flights:
                     self.persist(uav)

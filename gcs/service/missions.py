@@ -130,7 +130,7 @@ class MissionService(MissionRecords):
             self.network,
             self.monitor,
             persist=lambda uav: self._persist(mid, uav),
-            on_change=lambda: self.notify(mid, force=False),
+            on_change=lambda now: self.notify(mid, force=now),
             lost_grace_s=self.lost_grace_s,
         )
 
