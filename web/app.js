@@ -142,6 +142,7 @@ function renderDetail() {
 
 /** A mission frame from the socket (status, progress, assignments) or a list item. */
 function missionUpdate(m) {
+  if (!state.missions.has(m.id)) refreshList(); // made elsewhere: fetch its name and figures
   mergeListItem(m);
   const d = state.detail;
   if (d && d.id === m.id) {
@@ -152,20 +153,34 @@ function missionUpdate(m) {
   }
 }
 
+async function refreshList() {
+  try {
+    for (const m of await api.missions()) mergeListItem(m);
+  } catch {
+    // the health badge says why
+  }
+}
+
+/** A mission deleted (here or by another operator). */
+function forget(id) {
+  if (id === undefined || id === null) return;
+  state.missions.delete(id);
+  if (state.selectedId === id) {
+    state.selectedId = null;
+    state.detail = null;
+    map.setMission(null);
+    renderDetail();
+  }
+  renderMissions();
+}
+
 async function refreshDetail() {
   if (state.selectedId === null) return;
   try {
     const d = await api.mission(state.selectedId);
     if (d.id === state.selectedId) setDetail(d);
   } catch (err) {
-    if (err.status === 404) {
-      state.missions.delete(state.selectedId);
-      state.selectedId = null;
-      state.detail = null;
-      map.setMission(null);
-      renderMissions();
-      renderDetail();
-    }
+    if (err.status === 404) forget(state.selectedId);
   }
 }
 
@@ -235,12 +250,7 @@ for (const b of document.querySelectorAll("[data-action]")) {
           deleteArmed = null;
           b.textContent = "Delete";
           await api.deleteMission(d.id);
-          state.missions.delete(d.id);
-          state.selectedId = null;
-          state.detail = null;
-          map.setMission(null);
-          renderMissions();
-          renderDetail();
+          forget(d.id);
         } else {
           const detail = await api.action(d.id, verb);
           if (detail && detail.id === d.id) setDetail(detail);
@@ -286,6 +296,7 @@ function onMessage(msg) {
       break;
     case "event":
       events.add([msg.event]);
+      if (msg.event?.kind === "mission_deleted") forget(msg.event.detail?.mission);
       break;
     case "mission":
       if (msg.mission) missionUpdate(msg.mission);
@@ -318,6 +329,8 @@ async function poll() {
   try {
     const [vehicles, missions] = await Promise.all([api.vehicles(), api.missions()]);
     setVehicles(vehicles, true);
+    const ids = new Set(missions.map((m) => m.id));
+    for (const id of [...state.missions.keys()]) if (!ids.has(id)) forget(id);
     for (const m of missions) missionUpdate(m);
     await catchUpEvents();
     const d = state.detail;

@@ -42,17 +42,22 @@ class Service:
 
     def post(self, path: str, body: object, token: str | None = TOKEN) -> tuple[int, object]:
         """A JSON POST; returns (status, parsed body) for errors too."""
+        return self.call("POST", path, body, token)
+
+    def call(
+        self, method: str, path: str, body: object = None, token: str | None = TOKEN
+    ) -> tuple[int, object]:
         req = urllib.request.Request(
             self.base + path,
-            data=json.dumps(body).encode(),
-            method="POST",
+            data=None if body is None else json.dumps(body).encode(),
+            method=method,
             headers={"Content-Type": "application/json"},
         )
         if token:
             req.add_header("Authorization", f"Bearer {token}")
         try:
             with urllib.request.urlopen(req, timeout=60) as r:
-                return r.status, json.load(r)
+                return r.status, json.loads(r.read() or b"null")
         except urllib.error.HTTPError as e:
             return e.code, json.loads(e.read() or b"null")
 

@@ -93,6 +93,24 @@ def test_no_token_shows_token_needed_and_a_wrong_token_is_refused(page, service)
     assert len(service.get("/api/missions")) == before
 
 
+def test_missions_made_and_deleted_by_another_client_come_and_go(page, service):
+    open_dashboard(page, service)
+    expect(page.locator(T("live"))).to_have_attribute("data-state", "open")
+    scenario = json.loads((DATA / "small_plant.json").read_text())
+    status, made = service.post("/api/missions", {"name": "elsewhere", "scenario": scenario})
+    assert status == 201
+    item = page.locator(f'{T("mission-item")}[data-id="{made["id"]}"]')
+    expect(item).to_contain_text("elsewhere")
+    expect(item).to_have_attribute("data-status", "planned")
+    item.locator("button").click()
+    expect(page.locator(T("uav-path"))).to_have_count(FLEET)
+    status, _ = service.call("DELETE", f"/api/missions/{made['id']}")
+    assert status == 204
+    expect(item).to_have_count(0)
+    expect(page.locator(T("detail-body"))).to_be_hidden()
+    expect(page.locator(T("uav-path"))).to_have_count(0)
+
+
 def test_bundled_plant_is_planned_exported_and_deleted(page, service):
     open_dashboard(page, service)
     plants = service.get("/api/plants")
