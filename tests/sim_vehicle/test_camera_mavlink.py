@@ -112,6 +112,11 @@ def test_capture_resend_nack_and_http_download(camsim):
     gaps = np.diff([c.time_boot_ms for c in three])
     assert np.all(np.abs(gaps - 500) <= 10), gaps
     assert gcs.recv("CAMERA_IMAGE_CAPTURED", 0.5) is None  # the count is respected
+    # camera commands to the autopilot work too (ArduPilot's way), ACKed by the autopilot
+    ack = cmd(gcs, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 0, 0, 1, comp=1)
+    assert ack.result == M.MAV_RESULT_ACCEPTED and ack.get_srcComponent() == 1
+    one = gcs.recv("CAMERA_IMAGE_CAPTURED", 3)
+    assert one.image_index == cap.image_index + 4 and one.get_srcComponent() == CAM
     # download over HTTP: 16-bit PNG with the metadata chunk; keep-alive connection
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
     conn.request("GET", f"/sys1/{cap.image_index:05d}.png")
