@@ -187,6 +187,59 @@ def test_bad_scenarios_show_the_services_message(page, service):
     expect(err).to_contain_text("422")
 
 
+def test_pasted_geojson_is_planned(page, service):
+    open_dashboard(page, service)
+    page.click(T("source-paste"))
+    page.fill(T("scenario-text"), (DATA / "small_plant.geojson").read_text())
+    page.fill(T("opt-name"), "pasted geojson")
+    page.click(T("plan"))
+    mid = detail_id(page)
+    expect(page.locator(T("detail-name"))).to_contain_text("pasted geojson")
+    expect(page.locator(T("region"))).to_have_count(2)
+    expect(page.locator(T("uav-path"))).to_have_count(FLEET)
+    assert service.get(f"/api/missions/{mid}")["name"] == "pasted geojson"
+
+
+def test_regions_and_starts_drawn_by_clicks(page, service):
+    """Two regions (closed by double-click, then by the button) and two starts clicked on."""
+    open_dashboard(page, service)
+    page.click(T("source-draw"))
+    svg = page.locator(T("map"))
+    box = svg.bounding_box()
+    scale = float(svg.get_attribute("data-scale"))  # px per metre
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    side = min(box["width"], box["height"]) / 5
+    page.click(T("draw-region"))
+    for dx, dy in ((-2, -1), (-1, -1), (-1, -2)):
+        page.mouse.click(cx + dx * side, cy + dy * side)
+    page.mouse.dblclick(cx - 2 * side, cy - 2 * side)
+    for dx, dy in ((0.5, -1), (1.5, -1), (1.5, -2)):
+        page.mouse.click(cx + dx * side, cy + dy * side)
+    page.mouse.click(cx + 0.5 * side, cy - 2 * side)
+    page.click(T("close-region"))
+    expect(page.locator(T("draft-region"))).to_have_count(2)
+    page.click(T("draw-start"))
+    page.mouse.click(cx - side, cy + side)
+    page.mouse.click(cx + side, cy + side)
+    expect(page.locator(T("draft-start"))).to_have_count(2)
+    expect(page.locator(T("draw-status"))).to_contain_text(
+        "2 region(s), 0 open corner(s), 2 start(s)"
+    )
+    page.fill(T("opt-lane"), str(round(side / scale / 6, 2)))
+    page.click(T("plan"))
+    mid = detail_id(page)
+    expect(page.locator(T("draft-region"))).to_have_count(0)  # the plan shows them now
+    expect(page.locator(T("region"))).to_have_count(2)
+    expect(page.locator(T("uav-start"))).to_have_count(2)
+    sc = service.get(f"/api/missions/{mid}")["scenario"]
+    side_m = side / scale
+    for r in sc["regions"]:
+        assert len(r["polygon"]) == 4
+        assert math.isclose(polygon_area(r["polygon"]), side_m**2, rel_tol=0.03)
+    a, b = (u["start"] for u in sc["uavs"])
+    assert math.isclose(b[0] - a[0], 2 * side_m, rel_tol=0.02) and abs(b[1] - a[1]) < 0.02 * side_m
+
+
 def test_kml_file_is_planned(page, service):
     open_dashboard(page, service)
     page.click(T("source-file"))
