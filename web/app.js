@@ -35,7 +35,8 @@ const map = new MetricMap($("map"), {
 });
 const form = new ScenarioForm(map, () => [...state.vehicles.values()]);
 const events = new EventList($("events"));
-window.gcsDashboard = { state, map, form }; // + feed below // for the operator's console and the tests
+// for the operator's browser console and the tests (the feed is added below)
+window.gcsDashboard = { state, map, form };
 
 // -- messages near the actions ---------------------------------------------------------
 function show(id, text) {
@@ -71,9 +72,10 @@ async function select(id) {
   show("action-error", "");
   show("action-note", "");
   try {
-    setDetail(await api.mission(id), { fit: true });
+    const detail = await api.mission(id);
+    if (state.selectedId === id) setDetail(detail, { fit: true }); // not if another was picked
   } catch (err) {
-    show("action-error", errorText(err));
+    if (state.selectedId === id) show("action-error", errorText(err));
   }
 }
 
@@ -82,7 +84,7 @@ function setDetail(detail, { fit = false } = {}) {
   state.detail = detail;
   state.selectedId = detail.id;
   mergeListItem(detail);
-  if (fresh && (detail.geojson || detail.plan)) {
+  if (fresh) {
     map.setMission(detail);
     if (fit) map.fit();
   }
