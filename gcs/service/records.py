@@ -44,6 +44,7 @@ class MissionRecords:
         self._notified: dict[int, float] = {}
         self._pending: set[int] = set()
         self._summaries: dict[int, dict[str, Any] | None] = {}  # plans do not change
+        self._owners: dict[int, tuple[int, str] | None] = {}  # until the next status change
         fleet.mission_of = self.mission_of
 
     # -- reading ----------------------------------------------------------------------------
@@ -131,8 +132,10 @@ class MissionRecords:
             for uav, a in run.assignments.items():
                 if a.get("system") == system:
                     return mid, uav
-        a = self.store.active_assignment(system)
-        return (a["mission_id"], a["uav"]) if a else None
+        if system not in self._owners:  # asked per vehicle per telemetry batch: cached
+            a = self.store.active_assignment(system)
+            self._owners[system] = (a["mission_id"], a["uav"]) if a else None
+        return self._owners[system]
 
     # -- notifications ------------------------------------------------------------------------
     def notify(self, mission_id: int, force: bool = True) -> None:
@@ -153,6 +156,7 @@ class MissionRecords:
 
     def _set_status(self, mission_id: int, status: str, event: str, **fields: Any) -> dict:
         m = self.store.update_mission(mission_id, status=status, **fields)
+        self._owners.clear()
         detail = {"status": status} | {k: v for k, v in fields.items() if k == "error" and v}
         self.events.record(event, mission_id=mission_id, detail=detail)
         self.notify(mission_id)
@@ -188,6 +192,7 @@ class MissionRecords:
             raise ConflictError(f"mission {mission_id} is {m['status']}; abort it first")
         self.store.delete_mission(mission_id)
         self._summaries.pop(mission_id, None)  # SQLite may give the id to the next mission
+        self._owners.clear()
         self.events.record(
             "mission_deleted", mission_id=None, detail={"mission": mission_id, "name": m["name"]}
         )

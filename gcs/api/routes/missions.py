@@ -3,6 +3,7 @@ life cycle on the fleet (upload, start, pause, resume, abort)."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 from typing import Any, Literal
 
@@ -139,7 +140,8 @@ async def export_mission(
     format: Literal["geojson", "plan", "waypoints", "kml"] = Query("geojson"),
     uav: str | None = Query(None, max_length=100, description="one UAV (plan, waypoints)"),
 ) -> Response:
-    content, media, name = s.missions.export(mission_id, format, uav)
+    # a large plant's files take a while to write: off the event loop (the store is thread-safe)
+    content, media, name = await asyncio.to_thread(s.missions.export, mission_id, format, uav)
     headers = {"Content-Disposition": f'attachment; filename="{name}"'}
     return Response(content, media_type=media, headers=headers)
 
