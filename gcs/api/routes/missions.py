@@ -71,6 +71,8 @@ async def _form_request(request: Request) -> dict[str, Any] | SafeJSONResponse:
 
 async def _json_request(request: Request) -> dict[str, Any] | SafeJSONResponse:
     raw = await request.body()
+    if len(raw) > MAX_FILE_BYTES:
+        return _invalid("body", f"request larger than {MAX_FILE_BYTES // 2**20} MiB")
     try:
         obj = json.loads(raw or b"null")
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
