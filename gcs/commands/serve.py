@@ -102,7 +102,9 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "serve",
         help="run the GCS service: REST API, live WebSocket feed and dashboard",
-        description=__doc__.split("\n\n")[0],
+        description="Run the GCS service: REST API (/docs), live WebSocket feed (/api/ws) and "
+        "dashboard, on one event loop with the MAVLink links. Prints 'GCS ready: URL' once it "
+        "listens; Ctrl-C or SIGTERM stops it.",
     )
 
     def error(message: str) -> NoReturn:  # one line, no usage dump
