@@ -82,9 +82,14 @@ class MissionRun:
         self.persist(uav)
         self.on_change(True)
 
+        last_persist = [time.monotonic()]
+
         def progress(sent: int, total: int) -> None:
             a["sent"], a["total"] = sent, total
             self.on_change(sent == 1)  # the first item always shows, the rest throttled
+            if time.monotonic() - last_persist[0] >= PERSIST_S:  # long uploads: kept as they go
+                last_persist[0] = time.monotonic()
+                self.persist(uav)
 
         try:
             vehicle = self.network.vehicles.get(self.system(uav))

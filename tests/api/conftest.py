@@ -24,7 +24,9 @@ def service(tmp_path: Path) -> Iterator[Any]:
     started: list[Service] = []
 
     def start(link_port: int | None = None, **settings: Any) -> Service:
-        svc = Service(tmp_path / "data", link_port or free_port(socket.SOCK_DGRAM), **settings)
+        port = link_port or free_port(socket.SOCK_DGRAM)
+        data = tmp_path / ("data" if not started else f"data{len(started)}")  # one each
+        svc = Service(data, port, **settings)
         started.append(svc.start())
         return svc
 

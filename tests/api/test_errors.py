@@ -55,6 +55,18 @@ def test_auth_on_mutating_endpoints_and_websocket(svc):
             pass
 
 
+def test_cors_only_for_the_configured_origins(service):
+    preflight = {"Origin": "http://dash.test", "Access-Control-Request-Method": "POST"}
+    plain = service()
+    r = plain.client().options("/api/missions", headers=preflight)
+    assert "access-control-allow-origin" not in r.headers
+    allowed = service(cors_origins=["http://dash.test"])
+    r = allowed.client().options("/api/missions", headers=preflight)
+    assert r.headers["access-control-allow-origin"] == "http://dash.test"
+    r = allowed.client().get("/api/health", headers={"Origin": "http://evil.test"})
+    assert "access-control-allow-origin" not in r.headers
+
+
 def test_bad_mission_input_is_422_with_a_field(svc):
     c = svc.client()
     sc = small_scenario()

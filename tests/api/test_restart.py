@@ -105,6 +105,10 @@ def test_serve_ready_line_and_one_line_errors(tmp_path, serve):
     assert s.client.get("/api/health").json()["status"] == "ok"
     assert s.client.get("/docs").status_code == 200
     assert "/api/missions" in s.client.get("/openapi.json").json()["paths"]
+    web = Path(__file__).resolve().parents[2] / "web" / "index.html"
+    if web.is_file():  # the dashboard is served at /
+        r = s.client.get("/")
+        assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
 
     other = ["--data-dir", str(tmp_path / "other")]
     runs = run_gcs(
