@@ -30,6 +30,7 @@ from gcs.store.rows import dumps_json, one_line
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 DEFAULT_BUSY_TIMEOUT_MS = 15_000
+MIGRATION_LOCK = 0x6763_736D  # PostgreSQL advisory lock key of migrations ("gcsm")
 
 
 def make_engine(url: str, busy_timeout_ms: int = DEFAULT_BUSY_TIMEOUT_MS) -> Engine:
@@ -106,6 +107,9 @@ def migrate(engine: Engine, target: str = "head") -> str:
         with engine.connect() as raw:
             conn = raw.execution_options(sqlite_immediate=True)
             with conn.begin():
+                if engine.dialect.name == "postgresql":  # one migrator at a time (SQLite: the
+                    # immediate transaction already is)
+                    conn.exec_driver_sql(f"SELECT pg_advisory_xact_lock({MIGRATION_LOCK})")
                 current = current_revision(conn)
                 if current is not None and not _known(script, current):
                     raise SchemaVersionError(

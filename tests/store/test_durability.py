@@ -98,12 +98,14 @@ def test_concurrent_writers_do_not_see_database_is_locked(db_url):
             errors.append(exc)
 
     threads = [
-        threading.Thread(target=work, args=(first if w < 4 else second, w)) for w in range(6)
+        threading.Thread(target=work, args=(first if w < 4 else second, w), daemon=True)
+        for w in range(6)
     ]
     for t in threads:
         t.start()
     for t in threads:
-        t.join()
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads), "a writer hangs"
     assert errors == []
     try:
         assert len(first.list_events(mission_id=mid, limit=10_000)) == 6 * steps
@@ -117,7 +119,7 @@ def test_concurrent_writers_do_not_see_database_is_locked(db_url):
         second.close()
 
 
-def test_concurrent_first_opens_migrate_once(tmp_path):
+def test_concurrent_first_opens_migrate_once(db_url):
     """Several Stores opening a fresh file at once: one migrates, the others wait and find
     the head revision."""
     stores: list[Store] = []
@@ -125,15 +127,16 @@ def test_concurrent_first_opens_migrate_once(tmp_path):
 
     def open_one() -> None:
         try:
-            stores.append(Store.open(tmp_path))
+            stores.append(Store(db_url))
         except BaseException as exc:
             errors.append(exc)
 
-    threads = [threading.Thread(target=open_one) for _ in range(4)]
+    threads = [threading.Thread(target=open_one, daemon=True) for _ in range(4)]
     for t in threads:
         t.start()
     for t in threads:
-        t.join()
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads), "a writer hangs"
     assert errors == []
     for s in stores:
         assert s.schema_version() == "0002"
