@@ -1,6 +1,7 @@
 """The dashboard in a real Chromium against a real `gcs serve` and an emulated fleet of 3:
-token handling, scenario errors, file -> plan -> upload -> fly to 100 %, and a drawn polygon
--> plan -> upload -> start / pause / resume / abort."""
+token handling, scenario errors (the service's 422 text), a second client's missions, plant /
+pasted GeoJSON / KML / drawn scenarios, file -> plan -> upload -> fly to 100 %, and a drawn
+polygon -> plan -> upload -> start / pause / resume / abort."""
 
 from __future__ import annotations
 
@@ -21,7 +22,11 @@ def open_dashboard(page, service, token: str | None = TOKEN) -> None:
 
 
 def detail_id(page) -> int:
-    expect(page.locator(T("detail-status"))).to_have_text("planned", timeout=60000)
+    """The id of the mission the Plan click just made (fails with the page's error if any)."""
+    expect(page.locator(T("plan"))).to_have_text("Plan", timeout=60000)  # the answer came
+    error = page.locator(T("plan-error"))
+    assert error.is_hidden(), f"planning failed: {error.inner_text()}"
+    expect(page.locator(T("detail-status"))).to_have_text("planned")
     return int(page.locator(T("mission-detail")).get_attribute("data-id"))
 
 
