@@ -13,7 +13,9 @@ The steps of :func:`detect`:
    the image in two classes; it is accepted when the class means differ by at least
    ``panel_contrast_k`` and the smaller class has ``panel_min_fraction`` of the pixels. Only
    panel pixels are ever background or detection, so ground texture cannot trigger. A unimodal
-   image is taken as all panel (``unimodal="panel"``) or all ground (``"ground"``: nothing found).
+   image is taken as all ground (``unimodal="ground"``, the default: nothing found; over a
+   ground-mounted plant the strips between rows are always in view, so an image with panels
+   is bimodal) or all panel (``"panel"``, e.g. a close-up of one table).
 2. **Local background, two scales.** The median of the panel pixels of each ``block`` x
    ``block`` tile (robust to a hot spot inside it), then the median of those tile medians over a
    ``window`` x ``window`` neighbourhood (larger than a module, so a whole hot module is an
@@ -21,11 +23,19 @@ The steps of :func:`detect`:
    This follows smooth irradiance drift across the image and module-to-module spread larger
    than a window.
 3. **Threshold.** Residual ΔT = image - background on the panel, smoothed by a ``smooth_px``
-   box; robust sigma = 1.4826 x MAD of the panel residual. Seeds: ΔT > max(``seed_sigma`` sigma,
-   ``seed_min_k``); grown by hysteresis into ΔT > max(``grow_sigma`` sigma, ``grow_min_k``),
-   8-connected (scipy.ndimage.label).
+   box; robust sigma = 1.4826 x MAD of the panel residual (pixel noise plus module-to-module
+   spread, the clutter) and the pixel noise alone (MAD of what the smoothing removed). Grown by
+   hysteresis into ΔT > max(``grow_sigma`` noise, ``grow_min_k``), 8-connected
+   (scipy.ndimage.label), from seeds that are either *strong*, ΔT > max(``seed_sigma`` sigma,
+   ``seed_min_k``), or *locally significant*: a faint blob (a soiling patch, fainter than a
+   warm module can be) is kept only when it is small (``local_max_m2``), does not touch the
+   image border (a warm module cut by the border looks small) and its peak is above
+   the median of a ring of free panel pixels around it (``ring_px``: its own module) by
+   max(``local_sigma`` noise, ``local_min_k``).
 4. **Blobs.** The pixels of a grown component at ``area_fraction`` (half) of its peak or more
-   (a blurred edge is cut where it crosses half the step: unbiased area). Size filter
+   (a blurred edge is cut where it crosses half the step: unbiased area); what is left of the
+   component beyond ``nested_margin_px`` of that blob is searched again with its own peak (a
+   hot module next to, or under, a hot spot). Size filter
    (``min_area_px``; and ``min_area_m2`` / ``max_area_m2`` when the ground sample distance
    ``gsd_m`` is known), then per blob: centroid, bbox, area (px, m²),
    peak/mean ΔT, second-moment axes (elongation, orientation), fill and box fill.
@@ -72,17 +82,23 @@ class DetectParams:
 
     panel_contrast_k: float = 3.0  # Otsu classes must differ by this much to be panel/ground
     panel_min_fraction: float = 0.02  # ... and the smaller class must hold this pixel share
-    unimodal: str = "panel"  # a unimodal image is all "panel" or all "ground"
+    unimodal: str = "ground"  # a unimodal image is all "ground" or all "panel"
     block_px: int = 16  # tile of the first (robust) background scale
     block_min_fraction: float = 0.25  # tiles with fewer panel pixels give no background sample
     window_m: float = 4.0  # second background scale when gsd is known (> a module)
     window_px: int = 144  # ... when it is not
     smooth_px: int = 3  # box smoothing of the residual before thresholding (1 = none)
     seed_sigma: float = 5.0  # seed threshold in robust sigmas of the panel residual
-    seed_min_k: float = 1.0  # ... and at least this many kelvin
-    grow_sigma: float = 2.5  # hysteresis (grow) threshold in sigmas
+    seed_min_k: float = 2.0  # ... and at least this many kelvin (warm modules reach +1.5 K)
+    grow_sigma: float = 4.0  # hysteresis (grow) threshold in pixel-noise sigmas
     grow_min_k: float = 0.5  # ... and kelvin
+    local_sigma: float = 6.0  # faint small blobs: contrast to their ring in pixel-noise sigmas
+    local_min_k: float = 1.0  # ... and at least this many kelvin
+    local_max_m2: float = 0.6  # "small": at most this area (with gsd) ...
+    local_max_px: int = 900  # ... or pixels (without)
+    ring_px: tuple[int, int] = (3, 8)  # the ring around a blob: from, to (pixels)
     area_fraction: float = 0.5  # a blob is its grown pixels at >= this fraction of its peak ΔT
+    nested_margin_px: int = 3  # rim of a hot blob ignored when searching its component again
     min_area_px: int = 4
     min_area_m2: float = 0.005  # with gsd: smaller blobs are dropped (a cell is ~0.025 m²)
     max_area_m2: float | None = 12.0  # with gsd: larger blobs are background failures
@@ -248,6 +264,51 @@ def background(
     return (ay @ second.astype(np.float32)) @ ax.T
 
 
+def _ring_level(
+    vv: np.ndarray, uu: np.ndarray, resid: np.ndarray, free: np.ndarray, params: DetectParams
+) -> float:
+    """Median residual of the ``free`` (panel, not grown) pixels around a blob, between
+    ``ring_px[0]`` and ``ring_px[1]`` pixels of it: the level of its own module; 0 when fewer
+    than ``min_area_px`` such pixels (a blob surrounded by ground)."""
+    r0, r1 = params.ring_px
+    h, w = resid.shape
+    v0, v1 = max(vv.min() - r1, 0), min(vv.max() + r1 + 1, h)
+    u0, u1 = max(uu.min() - r1, 0), min(uu.max() + r1 + 1, w)
+    blob = np.zeros((v1 - v0, u1 - u0), dtype=bool)
+    blob[vv - v0, uu - u0] = True
+    outer = ndimage.binary_dilation(blob, _EIGHT, iterations=r1)
+    inner = ndimage.binary_dilation(blob, _EIGHT, iterations=r0)
+    ring = outer & ~inner & free[v0:v1, u0:u1]
+    vals = resid[v0:v1, u0:u1][ring]
+    return float(np.median(vals)) if len(vals) >= params.min_area_px else 0.0
+
+
+def _split(
+    comp: np.ndarray,
+    core: np.ndarray,
+    smooth: np.ndarray,
+    seed_t: float,
+    params: DetectParams,
+    depth: int = 2,
+) -> list[np.ndarray]:
+    """Blobs (boolean masks of the slice) left in component ``comp`` once its hot ``core`` and
+    a ``nested_margin_px`` rim around it (the blur of the core's edge) are taken out."""
+    rim = ndimage.binary_dilation(core, _EIGHT, iterations=params.nested_margin_px)
+    rest = comp & ~rim
+    sub, m = ndimage.label(rest, structure=_EIGHT)
+    out = []
+    for j in range(1, m + 1):
+        part = sub == j
+        vals = smooth[part]
+        if len(vals) < params.min_area_px or vals.max() <= seed_t:
+            continue
+        blob = part & (smooth >= params.area_fraction * vals.max())
+        out.append(blob)
+        if depth > 1 and part.sum() - blob.sum() >= 2 * params.min_area_px:
+            out.extend(_split(part, blob, smooth, seed_t, params, depth - 1))
+    return out
+
+
 def detect(
     image_k: np.ndarray, *, gsd_m: float | None = None, params: DetectParams = DetectParams()
 ) -> list[Detection]:
@@ -274,8 +335,14 @@ def detect(
     sample = smooth[::2, ::2][mask[::2, ::2]]
     med = float(np.median(sample))
     sigma = 1.4826 * float(np.median(np.abs(sample - med))) or 1e-3
-    seed_t = max(params.seed_sigma * sigma, params.seed_min_k)
-    grow_t = max(params.grow_sigma * sigma, params.grow_min_k)
+    # pixel-scale noise of the smoothed residual, from what the smoothing took out
+    k2 = params.smooth_px**2
+    fine = (resid - smooth)[::2, ::2][mask[::2, ::2]] if k2 > 1 else sample
+    noise = 1.4826 * float(np.median(np.abs(fine - np.median(fine)))) / math.sqrt(max(k2 - 1, 1))
+    strong_t = max(params.seed_sigma * sigma, params.seed_min_k)
+    local_t = max(params.local_sigma * noise, params.local_min_k)
+    seed_t = min(strong_t, local_t)
+    grow_t = max(params.grow_sigma * noise, params.grow_min_k)
     grow = (smooth > grow_t) & mask
     labels, n = ndimage.label(grow, structure=_EIGHT)
     if n == 0:
@@ -291,7 +358,41 @@ def detect(
     peak = np.full(n + 1, -np.inf)
     np.maximum.at(peak, lab, sm)
     keep = sm >= params.area_fraction * peak[lab]  # the blob: at least half its peak
+    edge = np.zeros(n + 1, dtype=bool)  # the grown component reaches the image border
+    edge[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
+    grown = np.bincount(lab, minlength=n + 1)
+    kept = np.bincount(lab[keep], minlength=n + 1)
     vv, uu, lab = vv[keep], uu[keep], lab[keep]
+    # a fainter defect joined to a hot one (a hot module next to a hot spot): what is left of
+    # the component beyond the hot blob's rim is searched again, with its own peak
+    n_first = n  # labels above are nested blobs
+    nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
+    if len(nested):
+        objects = ndimage.find_objects(labels)
+        extra_v, extra_u, extra_l, extra_p, extra_e = [], [], [], [], []
+        for k in nested:
+            sl = objects[k - 1]
+            comp = labels[sl] == k
+            core = np.zeros_like(comp)
+            sel = lab == k
+            core[vv[sel] - sl[0].start, uu[sel] - sl[1].start] = True
+            for blob in _split(comp, core, smooth[sl], seed_t, params):
+                bv, bu = np.nonzero(blob)
+                n += 1
+                extra_v.append(bv + sl[0].start)
+                extra_u.append(bu + sl[1].start)
+                extra_l.append(np.full(len(bv), n))
+                extra_p.append(float(smooth[sl][blob].max()))
+                extra_e.append(edge[k])
+        if extra_v:
+            vv = np.concatenate([vv, *extra_v])
+            uu = np.concatenate([uu, *extra_u])
+            lab = np.concatenate([lab, *extra_l])
+            peak = np.concatenate([peak, extra_p])
+            seeded = np.concatenate([seeded, np.ones(len(extra_p), dtype=bool)])
+            # a nested blob of a component at the border is rather a part of its core's defect
+            # seen against a background the defect itself biased (few panel tiles there)
+            edge = np.concatenate([edge, np.array(extra_e, dtype=bool)])
     u = uu + 0.5
     v = vv + 0.5
     cnt = np.bincount(lab, minlength=n + 1).astype(float)
@@ -333,6 +434,7 @@ def detect(
         np.maximum.at(hi, lab, proj)
         ext.append(hi - lo + 1.0)
     px_area = gsd_m * gsd_m if gsd_m else None
+    local_max_px = params.local_max_m2 / px_area if px_area else params.local_max_px
     out = []
     for k in np.flatnonzero(seeded):
         area = cnt[k]
@@ -343,10 +445,21 @@ def detect(
                 continue
             if params.max_area_m2 is not None and area * px_area > params.max_area_m2:
                 continue
+        bbox = (int(u0[k]), int(v0[k]), int(u1[k]), int(v1[k]))
+        border = bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h
+        if k > n_first and edge[k]:
+            continue
+        local_dt = None
+        if peak[k] < strong_t:  # faint: only a small blob warmer than its own surroundings,
+            if area > local_max_px or edge[k]:  # whole in view (not a warm module's corner)
+                continue
+            local_dt = peak[k] - _ring_level(vv[lab == k], uu[lab == k], resid, mask & ~grow,
+                                             params)  # fmt: skip
+            if local_dt < local_t:
+                continue
         angle = math.degrees(theta[k])
         if angle <= -90:
             angle += 180
-        bbox = (int(u0[k]), int(v0[k]), int(u1[k]), int(v1[k]))
         iv, iu = min(int(cv[k]), h - 1), min(int(cu[k]), w - 1)
         out.append(
             Detection(
@@ -364,8 +477,9 @@ def detect(
                 orientation_deg=float(angle),
                 fill=float(min(area / (major[k] * minor[k]), 1.5)),
                 box_fill=float(min(area / (ext[0][k] * ext[1][k]), 1.0)),
-                touches_border=bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h,
-                extra={"sigma_k": sigma},
+                touches_border=border,
+                extra={"sigma_k": sigma, "noise_k": noise}
+                | ({"local_dt_k": float(local_dt)} if local_dt is not None else {}),
             )
         )
     out.sort(key=lambda d: -d.peak_dt_k)

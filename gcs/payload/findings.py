@@ -79,7 +79,7 @@ class ClassifyParams:
     substring_min_elongation: float = 2.5
     substring_area: tuple[float, float] = (0.15, 0.65)
     hot_module_area: tuple[float, float] = (0.5, 2.5)
-    hot_module_min_fill: float = 0.85
+    hot_module_min_fill: float = 0.78
     merge_min_m: float = 0.75  # link distance floor (GPS bias between lanes ~0.5 m)
     merge_size_factor: float = 0.6  # ... or this times the larger blob's long side
 

@@ -299,10 +299,18 @@ def test_no_false_positives_on_clean_images(seed):
 
 def test_ground_only_and_uniform_images_give_nothing():
     rng = np.random.default_rng(5)
-    ground = Scene(pitch_m=1000.0, lines=0).render(0, 500, 20.0, seed=2)  # no panel in view
-    assert detect(ground, gsd_m=GSD, params=DetectParams(unimodal="ground")) == []
+    ground = Scene(pitch_m=1000.0, lines=0, ground_texture_k=2.0).render(0, 500, 20.0, seed=2)
+    assert detect(ground, gsd_m=GSD) == []  # no panel in view: unimodal, all ground
     flat = (315.0 + rng.normal(0, 0.1, (H, W))).astype(np.float32)
     assert detect(flat, gsd_m=GSD) == []
+    assert detect(flat, gsd_m=GSD, params=DetectParams(unimodal="panel")) == []
+    # all panel (a close-up): defects are still found when asked to take it as panel
+    flat[200:206, 300:306] += 8.0
+    assert detect(flat, gsd_m=GSD) == []
+    (spot,) = detect(flat, gsd_m=GSD, params=DetectParams(unimodal="panel"))
+    assert (spot.u, spot.v) == pytest.approx((303.0, 203.0), abs=0.2)
+    with pytest.raises(ValueError, match="unimodal"):
+        DetectParams(unimodal="sky")
 
 
 def test_hot_module_stays_found_inside_a_block_of_hot_modules_neighbourhood():
@@ -360,3 +368,19 @@ def test_detection_dict_roundtrip():
     for d in dets:
         dd = json.loads(json.dumps(d.to_dict()))
         assert Detection.from_dict(dd) == d
+
+
+@pytest.mark.parametrize("same_module", [False, True])
+def test_hot_spot_next_to_or_inside_a_hot_module_gives_both(same_module):
+    scene = Scene()
+    scene.add("hot_module", row=0, index=0, dt=4.5)
+    spot = scene.add("hot_spot", row=0, index=0 if same_module else 1, dt=20.0)
+    if not same_module:  # on the neighbouring module's edge cell, touching the hot module
+        spot.rect = (0.0, 3 * CELL_L, CELL_W, 4 * CELL_L)
+    pose = (0.5, 1.0, 20.0, 0.0)
+    dets = detect(scene.render(*pose, seed=6), gsd_m=GSD)
+    found = _match(scene, dets, pose)
+    assert len(dets) == 2 and sorted(found) == [0, 1]
+    assert found[1].peak_dt_k > 15 and found[1].area_m2 < 0.06
+    assert found[0].area_m2 == pytest.approx(MODULE_W * MODULE_L, rel=0.2)
+    assert 3.5 < found[0].peak_dt_k < 6.0
