@@ -130,7 +130,12 @@ def _fleet_home(plant: str, uavs: int, lane_width: float) -> tuple[float, float]
     return float(lat), float(lon)
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt  # SIGTERM stops the children too, the way Ctrl-C does
+
+
 def _up(args: argparse.Namespace) -> int:
+    signal.signal(signal.SIGTERM, _interrupt)
     if args.uavs < 1 or args.uavs > 20:
         raise PlanningError("--uavs must be 1..20", "--uavs")
     port = args.port
