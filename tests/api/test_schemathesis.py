@@ -27,6 +27,7 @@ def test_no_server_error_for_any_input(tmp_path):
         # the payload module's routes have their own tests (tests/payload)
         operations = [op for op in operations if "payload" not in (op.tags or [])]
         assert len(operations) >= 15, [op.label for op in operations]
+        calls: dict[str, int] = {}
         for op in operations:
 
             @given(case=op.as_strategy())
@@ -37,10 +38,13 @@ def test_no_server_error_for_any_input(tmp_path):
                 suppress_health_check=list(HealthCheck),
             )
             def run(case):
+                calls[case.operation.label] = calls.get(case.operation.label, 0) + 1
                 case.call_and_validate(
                     base_url=svc.base, headers=AUTH, checks=[not_a_server_error], timeout=30
                 )
 
             run()
+        print({label: n for label, n in calls.items()})
+        assert len(calls) == len(operations) and sum(calls.values()) >= 10 * len(operations)
     finally:
         svc.stop()
