@@ -27,6 +27,7 @@ import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -122,7 +123,7 @@ def _stop(proc: Any) -> None:
         proc.wait()
 
 
-async def _fly_and_collect(cfg: InspectionConfig, plan: dict, rings: dict, t0: float) -> dict:
+async def _fly_and_collect(cfg: InspectionConfig, sc: Any, plan: dict, rings: dict) -> dict:
     from gcs.commands.comms import _find_fleet
     from gcs.comms import Network
     from gcs.comms.camera import CameraService
@@ -137,7 +138,10 @@ async def _fly_and_collect(cfg: InspectionConfig, plan: dict, rings: dict, t0: f
     from gcs.store import Store
 
     store = Store.open(cfg.out / "data")
-    mission = store.create_mission(f"bench {cfg.plant}", None, asdict_config(cfg))["id"]
+    from gcs.service.scenarios import scenario_to_dict
+
+    name = f"bench inspection {_plant_name(cfg.plant)}"
+    mission = store.create_mission(name, scenario_to_dict(sc), asdict_config(cfg))["id"]
     store.save_plan(mission, plan, None)
     infos: dict[int, Any] = {}
     trackers: dict[int, ItemTracker] = {}
@@ -186,8 +190,12 @@ async def _fly_and_collect(cfg: InspectionConfig, plan: dict, rings: dict, t0: f
         flights = [Flight(m.uav_id, chosen[m.uav_id], m) for m in missions]
         show = _progress(cfg, flights, collector, bars)
         t_fly = time.monotonic()
+        started = datetime.now(UTC)
+        store.update_mission(mission, status="flying", started_at=started)
         complete = await fly(monitor, flights, frame, cfg.timeout, on_progress=show)
         flight_s = time.monotonic() - t_fly
+        status = "completed" if complete else "failed"
+        store.update_mission(mission, status=status, ended_at=datetime.now(UTC))
         await asyncio.gather(*[_tail(cameras, v.system) for v in chosen.values()])
         await collector.drain()
         result = await finish_mission(store, mission, rings, pipeline)
@@ -392,7 +400,7 @@ def run(cfg: InspectionConfig) -> dict[str, Any]:
     t0 = time.monotonic()
     sc, plan, rings = plan_inspection(cfg)
     (cfg.out / "plan.json").write_text(json.dumps(plan))
-    result = asyncio.run(_fly_and_collect(cfg, plan, rings, t0))
+    result = asyncio.run(_fly_and_collect(cfg, sc, plan, rings))
     truth_path = cfg.out / "truth.geojson"
     if not truth_path.is_file():
         raise LinkError(f"the emulator wrote no truth to {truth_path} (see emulator.log)")

@@ -27,13 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from gcs.errors import GCSError
+from gcs.errors import GCSError, NotFoundError
 from gcs.geo import LocalFrame
 from gcs.payload.camera import Camera, camera_from
 from gcs.payload.detect import DetectParams, detect, load_image
 from gcs.payload.findings import build_findings
 from gcs.payload.georef import footprint, pixel_to_ground
-from gcs.payload.inspected import inspected
+from gcs.payload.inspected import inspected, regions_from_geojson
+from gcs.planning.types import Origin
 
 DEFAULT_PARAMS = DetectParams()
 
@@ -247,3 +248,47 @@ async def finish_mission(
         "processing": timing_summary(rows),
     }  # fmt: skip
     return {"findings": stored, "coverage": coverage, "summary": summary}
+
+
+# --- the report of a mission, from the store ------------------------------------------------
+def mission_regions(mission: dict[str, Any], plan_geojson: Any = None) -> dict[str, Any]:
+    """Region id -> lon/lat ring of a stored mission: its scenario (local metres with an
+    origin), else the ``role: region`` polygons of its plan's GeoJSON export."""
+    scenario = mission.get("scenario") or {}
+    o = scenario.get("origin") if isinstance(scenario, dict) else None
+    if o and scenario.get("regions"):
+        frame = LocalFrame(Origin(float(o["lat"]), float(o["lon"]), float(o.get("alt", 0.0))))
+        return {
+            str(r["id"]): [tuple(map(float, p)) for p in frame.points_to_wgs84(r["polygon"])]
+            for r in scenario["regions"]
+        }
+    if isinstance(plan_geojson, dict):
+        return regions_from_geojson(plan_geojson)
+    return {}
+
+
+def mission_report(store: Any, mission_id: int) -> dict[str, Any]:
+    """The report documents of a mission (blocking: call it in a thread): ``json`` (mission,
+    summary, inspected fraction and gaps per region, findings), ``geojson`` (regions, image
+    footprints, findings, gaps; WGS84) and ``html`` (:mod:`gcs.payload.report`)."""
+    from gcs.payload import report
+
+    m = store.get_mission(mission_id)
+    if m is None:
+        raise NotFoundError(f"no mission {mission_id}")
+    stored_plan = store.get_plan(mission_id) or {}
+    regions = mission_regions(m, stored_plan.get("geojson"))
+    rows = store.list_captures(mission_id)
+    findings = store.list_findings(mission_id)
+    rings = [r["footprint"] for r in rows if r.get("footprint")]
+    coverage = inspected(rings, regions) if regions else None
+    return report.documents(m, rows, findings, regions, coverage, timing_summary(rows))
+
+
+def write_report(store: Any, mission_id: int, out: Path) -> list[Path]:
+    """Write report.json, report.geojson, report.html and the findings' thumbnails (PNG)
+    into ``out``; returns the paths written."""
+    from gcs.payload import report
+
+    docs = mission_report(store, mission_id)
+    return report.write(docs, store.list_captures(mission_id), out)
