@@ -221,10 +221,16 @@ class MissionService(MissionRecords):
         else:
             self._set_status(mid, "failed", "mission_failed", error=error, ended_at=now)
 
-    async def _each(self, mission_id: int, op: Any) -> dict[int, str | None]:
-        """``op`` on every vehicle of the mission; raises the first error if all failed."""
+    async def _each(self, mission_id: int, op: Any, armed_only: bool) -> dict[int, str | None]:
+        """``op`` on every connected vehicle of the mission (``armed_only``: those armed);
+        raises the first error if all failed."""
         systems = [a["system"] for a in self._assignments(mission_id)]
         vehicles = [self.network.vehicles[s] for s in systems if s in self.network.vehicles]
+        if armed_only:
+            states = self.monitor.states
+            vehicles = [v for v in vehicles if v.system in states and states[v.system].armed]
+            if not vehicles:
+                return {}  # nothing in the air to bring back
         if not vehicles:
             raise ConflictError(f"no vehicle of mission {mission_id} is connected")
         errors: list[GCSError] = []
@@ -245,45 +251,57 @@ class MissionService(MissionRecords):
     async def _command(
         self,
         mission_id: int,
+        verb: str,
         allowed: tuple[str, ...],
         status: str,
-        event: str,
         op: Any,
         **fields: Any,
     ) -> dict[str, Any]:
+        """``op`` on the mission's vehicles, then the mission's new ``status``."""
         m = self._row(mission_id)
         if m["status"] not in allowed:
-            what = event.removeprefix("mission_").removesuffix("ed").removesuffix("d")
             raise ConflictError(
-                f"mission {mission_id} is {m['status']}; {what} needs it {' or '.join(allowed)}"
+                f"mission {mission_id} is {m['status']}; {verb} needs it {' or '.join(allowed)}"
             )
-        results = await self._each(mission_id, op)
+        event = f"mission_{status}" if status != "flying" else "mission_resumed"
+        if verb == "abort":  # stop following (and starting) first, then bring them back
+            run = self.runs.pop(mission_id, None)
+            if run is not None and run.task is not None:
+                run.task.cancel()
+                run.detach()
+        # a started mission's vehicles all get the command (one may be arming right now);
+        # before the start, or after a failure, only those armed
+        armed_only = verb == "abort" and m["status"] not in ("flying", "paused")
+        try:
+            results = await self._each(mission_id, op, armed_only=armed_only)
+        except GCSError as exc:
+            if verb == "abort":  # no longer followed either way: say so, and why
+                self._set_status(mission_id, status, event, error=f"RTL failed: {exc}", **fields)
+            raise
         if any(results.values()):
             self.events.record(
                 f"{event}_partial",
                 mission_id=mission_id,
                 detail={str(s): e for s, e in results.items() if e},
             )
-        if status == "aborted":
-            run = self.runs.pop(mission_id, None)
-            if run is not None and run.task is not None:
-                run.task.cancel()
-                run.detach()
+        if verb != "abort" and self._row(mission_id)["status"] != m["status"]:
+            return self.get(mission_id)  # it ended while we commanded
         self._set_status(mission_id, status, event, **fields)
         return self.get(mission_id)
 
     async def pause(self, mission_id: int) -> dict[str, Any]:
-        return await self._command(mission_id, ("flying",), "paused", "mission_paused", ops.pause)
+        return await self._command(mission_id, "pause", ("flying",), "paused", ops.pause)
 
     async def resume(self, mission_id: int) -> dict[str, Any]:
-        return await self._command(mission_id, ("paused",), "flying", "mission_resumed", ops.resume)
+        return await self._command(mission_id, "resume", ("paused",), "flying", ops.resume)
 
     async def abort(self, mission_id: int) -> dict[str, Any]:
+        """RTL for the mission's armed vehicles (none armed: nothing to send); status aborted."""
         return await self._command(
             mission_id,
+            "abort",
             ABORTABLE,
             "aborted",
-            "mission_aborted",
             ops.return_to_launch,
             ended_at=iso(time.time()),
         )

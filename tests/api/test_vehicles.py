@@ -68,3 +68,9 @@ def test_vehicle_commands_timeout_nak_and_failed_upload(service, fake_vehicle):
     assert up["state"] == "failed" and up["system"] == 7 and "timed out" in up["error"]
     kinds = [e["kind"] for e in c.get("/api/events").json()]
     assert "vehicle_found" in kinds and "mission_upload_failed" in kinds
+
+    # abort of the failed mission: its vehicle is not armed, so no RTL goes (none would be
+    # answered); the mission is aborted at once
+    r = c.post(f"/api/missions/{mid}/abort")
+    assert r.status_code == 202 and r.json()["status"] == "aborted", r.text
+    assert c.post(f"/api/missions/{mid}/abort").status_code == 409
