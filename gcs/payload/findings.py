@@ -48,6 +48,7 @@ __all__ = [
     "evaluate",
     "locate",
     "merge",
+    "region_geometries",
 ]
 
 KINDS = ("hot_spot", "substring", "hot_module", "soiling")
@@ -212,9 +213,10 @@ def classify(obs: Observation, params: ClassifyParams = ClassifyParams()) -> str
     return "hot_spot" if area < lo * module else "hot_module"
 
 
-def _region_shapes(regions: Any) -> list[tuple[Any, Any]]:
-    """(key, prepared lon/lat geometry) from {key: ring | GeoJSON geometry | shapely} or a
-    GeoJSON FeatureCollection (key: ``properties.region``, else ``id``, else the position)."""
+def region_geometries(regions: Any) -> list[tuple[Any, BaseGeometry]]:
+    """(key, lon/lat shapely geometry) from {key: ring | GeoJSON geometry | shapely} or a
+    GeoJSON FeatureCollection (its region polygons; key: ``properties.region``, else
+    ``properties.id``, else the feature's ``id``, else its position)."""
     if regions is None:
         return []
     items: list[tuple[Any, Any]] = []
@@ -225,7 +227,7 @@ def _region_shapes(regions: Any) -> list[tuple[Any, Any]]:
                 continue
             if f["geometry"].get("type") not in ("Polygon", "MultiPolygon"):
                 continue
-            key = props.get("region", f.get("id", i))
+            key = props.get("region", props.get("id", f.get("id", i)))
             items.append((key, shape(f["geometry"])))
     else:
         for key, g in dict(regions).items():
@@ -236,11 +238,15 @@ def _region_shapes(regions: Any) -> list[tuple[Any, Any]]:
             else:
                 geom = Polygon([tuple(p)[:2] for p in g])
             items.append((key, geom))
-    return [(k, prep(g)) for k, g in items]
+    return items
+
+
+def _region_shapes(regions: Any) -> list[tuple[Any, Any]]:
+    return [(k, prep(g)) for k, g in region_geometries(regions)]
 
 
 def assign_region(lat: float, lon: float, regions: Any) -> Any:
-    """The key of the first region (see :func:`_region_shapes`) containing the point, or None."""
+    """The key of the first region (:func:`region_geometries`) holding the point, or None."""
     return _region_at(lat, lon, _region_shapes(regions))
 
 
