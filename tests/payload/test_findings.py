@@ -239,3 +239,74 @@ def test_evaluate_on_a_hand_made_case():
     )
     with pytest.raises(ValueError, match="tolerance_m"):
         evaluate([], truth, 0)
+
+
+# --- on images rendered by the emulator's camera (sim_vehicle.camera) ----------------------
+
+
+@pytest.fixture(scope="module")
+def rendered_plant():
+    from sim_vehicle.camera import plant_io, render
+    from sim_vehicle.camera import truth as truth_mod
+    from sim_vehicle.camera.spec import CameraSpec
+
+    regions = plant_io.load_regions("Binsted Farm")
+    frame = plant_io.plant_frame(regions, 0.0)
+    truth = truth_mod.build_truth(plant_io.regions_local(regions, frame), seed=9, n_defects=16)
+    spec = CameraSpec("test640", W, H, SENSOR_MM[0], SENSOR_MM[1], 13.0)
+    geo = plant_io.truth_geojson(truth, frame)
+    return regions, frame, render.Renderer(spec, truth), geo, render
+
+
+def _shoot(rp, x, y, alt, heading_deg, cid, rng, tilt=0.0):
+    _, frame, renderer, _, render = rp
+    r = render.euler_to_matrix(tilt, -math.pi / 2 + tilt, math.radians(heading_deg))
+    img = renderer.temperature((x, y, alt), r, float(rng.uniform(0, 600)), rng)
+    lat, lon, _ = frame.to_global(x, y)
+    return img, {"id": cid, "system": 1, "lat": lat, "lon": lon, "relative_alt": alt,
+                 "q": list(render.matrix_to_quaternion(r))}  # fmt: skip
+
+
+def test_emulator_rendered_images_every_defect_found_classified_and_placed(rendered_plant):
+    regions, frame, _, geo, _ = rendered_plant
+    rng = np.random.default_rng(3)
+    caps = []
+    defects = [f for f in geo["features"] if f["properties"]["role"] == "defect"]
+    assert {d["properties"]["kind"] for d in defects} == {"hot_spot", "hot_module", "substring",
+                                                          "soiling"}  # fmt: skip
+    for d in defects:  # two overlapping views of each, random heading, 18-26 m up
+        lon, lat = d["geometry"]["coordinates"]
+        x, y, _ = frame.to_local(lat, lon)
+        for _ in range(2):
+            alt = float(rng.uniform(18, 26))
+            img, cap = _shoot(rendered_plant, x + rng.uniform(-4, 4), y + rng.uniform(-3, 3),
+                              alt, float(rng.uniform(0, 360)), len(caps), rng)  # fmt: skip
+            dets = detect(img, gsd_m=alt / CAMERA.focal_px)
+            cap["analysis"] = {"detections": [t.to_dict() for t in dets]}
+            caps.append(cap)
+    found = build_findings(caps, CAMERA, regions={str(n): ring for n, ring in regions})
+    score = evaluate(found, geo, tolerance_m=0.5)
+    assert score["recall"] == 1.0 and score["precision"] == 1.0, score
+    assert score["kind_accuracy"] == 1.0, score["confusion"]
+    assert score["error_m"]["p95"] < 0.1, score
+    assert all(f["region"] is not None for f in found)
+
+
+def test_emulator_rendered_clean_images_give_no_detection(rendered_plant):
+    from shapely.geometry import Polygon
+
+    from sim_vehicle.camera import plant_io
+    from sim_vehicle.camera import truth as truth_mod
+
+    regions, frame, renderer, _, render = rendered_plant
+    clean = truth_mod.build_truth(plant_io.regions_local(regions, frame), seed=9, n_defects=0)
+    rp = (regions, frame, render.Renderer(renderer.spec, clean), None, render)
+    rng = np.random.default_rng(8)
+    for k in range(12):  # over the regions (and some ground), tilted up to ~3 deg
+        ring = regions[k % len(regions)][1]
+        c = Polygon([frame.to_local(lat, lon)[:2] for lon, lat in ring]).centroid
+        alt = float(rng.uniform(15, 35))
+        x, y = c.x + rng.uniform(-20, 20), c.y + rng.uniform(-20, 20)
+        tilt = float(rng.normal(0, 0.03))
+        img, _ = _shoot(rp, x, y, alt, float(rng.uniform(0, 360)), k, rng, tilt=tilt)
+        assert detect(img, gsd_m=alt / CAMERA.focal_px) == [], k
