@@ -172,3 +172,28 @@ def test_a_camera_mission_through_the_api(service, tmp_path):
         feed.close()
         proc.terminate()
         proc.wait(10)
+
+
+def test_the_service_downloads_after_a_restart_what_was_left_reported(service, tmp_path):
+    """Captures reported before a restart (never downloaded) are fetched when it starts."""
+    from tests.api.helpers import wait_until
+    from tests.payload.test_collector import ImageServer
+
+    data = tmp_path / "data"
+    store = Store.open(data)
+    mid = store.create_mission("restarted", None, {})["id"]
+    with ImageServer(fail_first=1) as images:
+        for i in range(3):
+            store.upsert_capture(mid, 4, i, file_url=images.url(4, i), lat=51.0, lon=-1.0)
+        store.close()
+        svc = service()
+        with svc.client(auth=False) as c:
+
+            def all_downloaded():
+                got = c.get(f"/api/missions/{mid}/captures").json()
+                return got if got and all(r["state"] == "downloaded" for r in got) else None
+
+            rows = wait_until(all_downloaded, 20, "downloads after the restart")
+            assert len(rows) == 3 and all(images.hits[f"/sys4/0000{i}.png"] == 2 for i in range(3))
+            r = c.get(f"/api/missions/{mid}/captures/{rows[2]['id']}/image")
+            assert r.status_code == 200 and r.content.startswith(b"\x89PNG")
