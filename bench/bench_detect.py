@@ -1,5 +1,7 @@
-"""Speed of gcs.payload.detect.detect on 640 x 512 thermal images (synthetic, rendered by the
-tests' Scene: rows of modules, textured ground, noise, drift and one defect of each kind).
+"""Speed of gcs.payload.detect.detect on 640 x 512 thermal images: synthetic ones of the tests'
+Scene (rows of modules, textured ground, noise, drift, one defect of each kind) and images of
+the emulator's camera renderer (sim_vehicle.camera.render, Binsted with 40 seeded defects,
+nadir views centred near defects, 20 m).
 
 Prints the median and p95 wall time per image of ``detect`` and, measured in the same run on the
 same images, of a plain ``scipy.ndimage.median_filter(size=5)`` as a machine-speed baseline,
@@ -28,6 +30,28 @@ from gcs.payload.detect import detect
 from tests.payload.test_detect import F_PX, four_kinds_scene
 
 
+def rendered(n: int) -> list[np.ndarray]:
+    """n emulator-rendered views (20 m, nadir) near seeded defects of Binsted."""
+    import math
+
+    from sim_vehicle.camera import plant_io, render
+    from sim_vehicle.camera import truth as truth_mod
+    from sim_vehicle.camera.spec import CameraSpec
+
+    regions = plant_io.load_regions("Binsted Farm")
+    frame = plant_io.plant_frame(regions, 0.0)
+    truth = truth_mod.build_truth(plant_io.regions_local(regions, frame), seed=1, n_defects=40)
+    rend = render.Renderer(CameraSpec("vuepro640", 640, 512, 10.88, 8.704, 13.0), truth)
+    rng = np.random.default_rng(0)
+    out = []
+    for k in range(n):
+        d = truth.defects[k]
+        x, y = truth.module_rects([d.module])[0].mean(axis=0)
+        r = render.euler_to_matrix(0.0, -math.pi / 2, rng.uniform(0, 2 * math.pi))
+        out.append(rend.temperature((x + 3.0, y - 2.0, 20.0), r, 0.0, rng).astype(np.float32))
+    return out
+
+
 def timings(fn, images, repeat: int) -> np.ndarray:
     out = []
     for i in range(repeat):
@@ -48,6 +72,7 @@ def main() -> None:
     for k, (angle, heading) in enumerate([(0, 0), (0, 90), (25, 10), (-40, 200)]):
         scene = four_kinds_scene(angle, seed=k)
         images.append(scene.render(1.0, -1.5, 20.0, heading, seed=k))
+    images += rendered(4)
     gsd = 20.0 / F_PX
     found = [len(detect(img, gsd_m=gsd)) for img in images]
     for img in images:  # warm-up

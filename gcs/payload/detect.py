@@ -207,20 +207,13 @@ def _block_medians(values: np.ndarray, valid: np.ndarray, min_count: int) -> np.
     return np.where(n >= max(min_count, 1), med, np.nan)
 
 
-def _interp_matrix(n_out: int, n_in: int, block: int) -> np.ndarray:
-    """(n_out, n_in) weights: linear interpolation from tile centres to pixel centres."""
-    pos = (np.arange(n_out) + 0.5) / block - 0.5  # pixel centre in tile-index units
-    pos = np.clip(pos, 0.0, n_in - 1)
-    i0 = np.minimum(np.floor(pos).astype(int), max(n_in - 2, 0))
-    t = pos - i0
-    m = np.zeros((n_out, n_in), dtype=np.float32)
-    rows = np.arange(n_out)
-    m[rows, i0] = 1.0 - t
-    if n_in > 1:
-        m[rows, i0 + 1] += t
-    else:
-        m[rows, 0] = 1.0
-    return m
+def _lerp_index(n_out: int, n_in: int, block: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indexes i0 and weights t: linear interpolation from tile centres to pixel centres,
+    value = g[i0] (1 - t) + g[i0 + 1] t (clamped flat beyond the outer tile centres)."""
+    pos = np.clip((np.arange(n_out) + 0.5) / block - 0.5, 0.0, max(n_in - 1, 0))
+    i0 = np.minimum(np.floor(pos).astype(np.intp), max(n_in - 2, 0))
+    t = (pos - i0).astype(np.float32) if n_in > 1 else np.zeros(n_out, np.float32)
+    return i0, t
 
 
 def background(
@@ -259,9 +252,17 @@ def background(
     if holes.any():  # no panel tile within a window: nearest tile that has one
         idx = ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
         second = second[idx[0], idx[1]]
-    ay = _interp_matrix(h, ny, b)
-    ax = _interp_matrix(w, nx, b)
-    return (ay @ second.astype(np.float32)) @ ax.T
+    # separable bilinear interpolation (no BLAS: its threads contend on a busy machine)
+    g = second.astype(np.float32)
+    if nx > 1:
+        i0, t = _lerp_index(w, nx, b)
+        g = g[:, i0] * (1 - t) + g[:, i0 + 1] * t
+    else:
+        g = np.repeat(g, w, axis=1)
+    if ny > 1:
+        j0, s = _lerp_index(h, ny, b)
+        return g[j0] * (1 - s)[:, None] + g[j0 + 1] * s[:, None]
+    return np.repeat(g, h, axis=0)
 
 
 def _ring_level(
