@@ -46,7 +46,7 @@ from __future__ import annotations
 import io
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -139,8 +139,11 @@ class Detection:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Detection:
-        args = dict(d)
+        """From :meth:`to_dict` output; unknown keys are ignored (older rows: box_fill = fill)."""
+        names = {f.name for f in fields(cls)}
+        args = {k: v for k, v in d.items() if k in names}
         args["bbox"] = tuple(int(x) for x in args["bbox"])
+        args.setdefault("box_fill", min(float(args.get("fill", 1.0)), 1.0))
         return cls(**args)
 
 

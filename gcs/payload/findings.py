@@ -36,7 +36,7 @@ from shapely.prepared import prep
 from gcs.geo import LocalFrame
 from gcs.payload.camera import Camera
 from gcs.payload.detect import Detection
-from gcs.payload.georef import pixel_to_ground
+from gcs.payload.georef import GeorefError, pixel_to_ground
 
 __all__ = [
     "KINDS",
@@ -274,14 +274,21 @@ def build_findings(
 ) -> list[dict[str, Any]]:
     """Finding dicts of the findings table from capture rows with ``analysis`` (a list of
     detection dicts, or ``{"detections": [...]}``). ``camera``: one Camera, or a mapping from
-    the capture's ``system`` to its Camera. Sorted by kind, then ΔT (hottest first)."""
+    the capture's ``system`` to its Camera. Captures whose pose cannot be put on the ground
+    (:class:`~gcs.payload.georef.GeorefError`: camera not above home, looking at the sky) are
+    left out. Sorted by kind, then ΔT (hottest first)."""
     observations: list[Observation] = []
-    for cap in captures:
+    for k, cap in enumerate(captures):
         dets = _detections_of(cap)
         if not dets:
             continue
+        if cap.get("id") is None:  # an unsaved row: its position names it
+            cap = {**cap, "id": f"#{k}"}
         cam = camera if isinstance(camera, Camera) else camera[cap.get("system")]
-        observations.extend(locate(dets, cap, cam))
+        try:
+            observations.extend(locate(dets, cap, cam))
+        except GeorefError:  # a pose that does not meet the ground: its image cannot be placed
+            continue
     shapes = _region_shapes(regions)
     out = []
     for group in merge(observations, params):

@@ -310,3 +310,17 @@ def test_emulator_rendered_clean_images_give_no_detection(rendered_plant):
         tilt = float(rng.normal(0, 0.03))
         img, _ = _shoot(rp, x, y, alt, float(rng.uniform(0, 360)), k, rng, tilt=tilt)
         assert detect(img, gsd_m=alt / CAMERA.focal_px) == [], k
+
+
+def test_rows_without_ids_or_with_bad_poses():
+    scene = four_kinds_scene()
+    caps = analysed(scene, [capture(None, 1.0, -3.0), capture(None, 1.0, -1.0)])
+    bad = dict(caps[0], id=99, relative_alt=0.0)  # on the ground: cannot be placed
+    found = build_findings([*caps, bad], CAMERA)
+    assert len(found) == 4 and all(set(f["captures"]) <= {"#0", "#1"} for f in found)
+    assert sum(len(f["captures"]) == 2 for f in found) >= 3  # merged across the two rows
+    # detection dicts with extra keys (the pipeline adds lat/lon to extra; older rows no
+    # box_fill) still load
+    d = dict(caps[0]["analysis"]["detections"][0], unknown=1)
+    del d["box_fill"]
+    assert Detection.from_dict(d).box_fill == min(d["fill"], 1.0)
