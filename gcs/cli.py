@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "gcs.commands.comms",
     "gcs.commands.up",
     "gcs.commands.serve",
+    "gcs.commands.report",
 ]
 
 

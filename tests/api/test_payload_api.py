@@ -164,6 +164,18 @@ def test_a_camera_mission_through_the_api(service, tmp_path):
             summary = done[0]["detail"]
             assert summary["captures"] == len(caps) and summary["findings"] >= 5
             assert summary["inspected_fraction"] >= 0.99
+            rep = c.get(f"/api/missions/{mid}/report")
+            assert rep.status_code == 200, rep.text
+            doc = rep.json()
+            assert doc["mission"]["id"] == mid and len(doc["findings"]) == summary["findings"]
+            geo = c.get(f"/api/missions/{mid}/report.geojson")
+            assert geo.headers["content-type"].startswith("application/geo+json")
+            roles = {f["properties"].get("role") for f in geo.json()["features"]}
+            assert {"region", "footprint"} <= roles
+            page = c.get(f"/api/missions/{mid}/report.html")
+            assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+            assert "<svg" in page.text and "data:image/png;base64," in page.text
+            assert c.get("/api/missions/999/report").status_code == 404
         wait_until(lambda: len(feed.of("finding")) >= 5, 10, "finding messages")
         pushed = feed.of("capture")
         assert {m["capture"]["image_index"] for m in pushed} == set(range(len(caps)))

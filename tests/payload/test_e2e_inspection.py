@@ -11,11 +11,12 @@ import math
 import pytest
 
 from gcs.bench.inspection import InspectionConfig, run
+from gcs.cli import main
 from gcs.store import Store
 
 
 @pytest.mark.slow
-def test_every_injected_defect_is_found_and_placed(tmp_path):
+def test_every_injected_defect_is_found_and_placed(tmp_path, capsys):
     cfg = InspectionConfig(
         plant="West Kingsmill", regions=["4"], uavs=1, defects=6, speedup=20.0,
         camera="boson640", altitude=20.0, overlap=(0.3, 0.6), seed=3, out=tmp_path,
@@ -52,3 +53,19 @@ def test_every_injected_defect_is_found_and_placed(tmp_path):
     saved = json.loads((tmp_path / "inspection.json").read_text())
     assert saved["recall"] == fig["recall"] and (tmp_path / "findings.csv").is_file()
     store.close()
+
+    # gcs report: the report of that mission from the store
+    out = tmp_path / "rep"
+    assert main(["report", str(mission["id"]), "--out", str(out), "--data-dir",
+                 str(tmp_path / "data")]) == 0  # fmt: skip
+    doc = json.loads((out / "report.json").read_text())
+    assert len(doc["findings"]) == len(findings) and doc["mission"]["id"] == mission["id"]
+    geo = json.loads((out / "report.geojson").read_text())
+    roles = {f["properties"].get("role") for f in geo["features"]}
+    assert {"region", "footprint"} <= roles
+    page = (out / "report.html").read_text()
+    assert "<html" in page and str(len(findings)) in page
+    assert list(out.glob("finding-*.png"))
+    assert main(["report", "999", "--out", str(out), "--data-dir", str(tmp_path / "data")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["gcs report: error: MISSION_ID: no mission 999 in the store"]
