@@ -335,7 +335,9 @@ def evaluate(
     each truth defect is matched to at most one finding within ``tolerance_m`` (closest pairs
     first). Returns ``recall``, ``precision`` (1.0 when there is nothing to count), ``matched``,
     ``truth``, ``findings``, ``error_m`` {``median``, ``p95``, ``max``} over the matches (None
-    without), and ``confusion`` {truth kind: {found kind | "missed": n}}."""
+    without), ``kind_accuracy`` (share of the matches of the right kind), ``per_kind`` {truth
+    kind: {``truth``, ``found``, ``recall``}} and ``confusion`` {truth kind: {found kind |
+    "missed": n}}."""
     if not (isinstance(tolerance_m, int | float) and tolerance_m > 0):
         raise ValueError(f"tolerance_m must be > 0 metres, got {tolerance_m!r}")
     defects = [
@@ -385,5 +387,12 @@ def evaluate(
             "max": float(err.max()) if n else None,
         },
         "kind_accuracy": (sum(v.get(k, 0) for k, v in confusion.items()) / n if n else None),
+        "per_kind": {k: _kind_score(v) for k, v in sorted(confusion.items())},
         "confusion": confusion,
     }
+
+
+def _kind_score(row: Mapping[str, int]) -> dict[str, Any]:
+    truth = sum(row.values())
+    found = truth - row.get("missed", 0)
+    return {"truth": truth, "found": found, "recall": found / truth if truth else 1.0}

@@ -231,6 +231,8 @@ def test_evaluate_on_a_hand_made_case():
     assert r["confusion"] == {"hot_spot": {"hot_spot": 1}, "hot_module": {"hot_module": 1},
                               "soiling": {"hot_spot": 1}, "substring": {"missed": 1}}  # fmt: skip
     assert r["kind_accuracy"] == pytest.approx(2 / 3)
+    assert r["per_kind"]["substring"] == {"truth": 1, "found": 0, "recall": 0.0}
+    assert r["per_kind"]["soiling"] == {"truth": 1, "found": 1, "recall": 1.0}
     tight = evaluate(findings, truth, tolerance_m=0.2)
     assert tight["matched"] == 1 and tight["recall"] == 0.25
     empty = evaluate([], _truth([]), 1.0)
