@@ -132,7 +132,7 @@ async def _fly_and_collect(cfg: InspectionConfig, sc: Any, plan: dict, rings: di
     from gcs.monitor import Monitor
     from gcs.monitor.flight import Flight, fly
     from gcs.payload.camera import camera_from, camera_from_information
-    from gcs.payload.collector import Collector, ItemTracker, Regions
+    from gcs.payload.collector import Collector, ItemTracker, Regions, footprint_centre
     from gcs.payload.pipeline import Pipeline, finish_mission
     from gcs.payload.triggers import trigger_hook
     from gcs.store import Store
@@ -168,7 +168,8 @@ async def _fly_and_collect(cfg: InspectionConfig, sc: Any, plan: dict, rings: di
 
     net.message_listeners.append(track)
     collector = Collector(store, mission, cfg.out / "data", trackers=trackers,
-                          regions=Regions(rings), on_downloaded=pipeline.process)  # fmt: skip
+                          regions=Regions(rings), centre=footprint_centre(camera_of),
+                          on_downloaded=pipeline.process)  # fmt: skip
     cameras = CameraService(
         net, on_capture=collector.add, on_info=lambda i: infos.update({i.system: i})
     )
@@ -386,10 +387,9 @@ def _write(cfg: InspectionConfig, fig: dict, run: dict) -> None:
         for f in findings:
             w.writerow([f["id"], f["kind"], f["lat"], f["lon"], f["delta_t_k"], f["area_m2"],
                         f["region"], len(f["captures"] or [])])  # fmt: skip
-    with contextlib.suppress(ImportError):
-        from gcs.payload.pipeline import write_report
+    from gcs.payload.pipeline import write_report
 
-        write_report(run["store"], run["mission"], cfg.out / "report")
+    write_report(run["store"], run["mission"], cfg.out / "report")
 
 
 def run(cfg: InspectionConfig) -> dict[str, Any]:

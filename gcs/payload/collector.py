@@ -107,6 +107,24 @@ class ItemTracker:
         return self.items[max(k, 0)]
 
 
+def footprint_centre(
+    camera_for: Callable[[int], Any],
+) -> Callable[[Capture], tuple[float, float]]:
+    """``centre(capture) -> (lon, lat)``: where the optical axis (the image centre) meets the
+    ground, with the camera model ``camera_for(system)``; the camera position without one."""
+    from gcs.payload.georef import pixel_to_ground
+
+    def centre(c: Capture) -> tuple[float, float]:
+        cam = camera_for(c.system)
+        if cam is None:
+            return c.lon, c.lat
+        u, v = cam.width_px / 2, cam.height_px / 2
+        lat, lon = pixel_to_ground(cam, c.q, c.lat, c.lon, c.relative_alt, u, v)
+        return lon, lat
+
+    return centre
+
+
 class Regions:
     """Region ids by WGS84 polygon; ``at(lon, lat)`` is the id of the first that holds it."""
 

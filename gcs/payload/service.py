@@ -26,7 +26,7 @@ from typing import Any
 from gcs.comms.camera import CameraInfo, CameraService, Capture
 from gcs.geo import LocalFrame
 from gcs.payload.camera import Camera, camera_from, camera_from_information
-from gcs.payload.collector import Collector, ItemTracker, Regions
+from gcs.payload.collector import Collector, ItemTracker, Regions, footprint_centre
 from gcs.payload.pipeline import Pipeline, finish_mission
 from gcs.planning.types import Origin
 
@@ -64,7 +64,8 @@ class MissionPayload:
         )
         self.collector = Collector(
             store, self.id, owner.data_dir, uavs=uavs, trackers=owner.trackers,
-            regions=Regions(self.regions), on_downloaded=self.pipeline.process,
+            regions=Regions(self.regions), centre=footprint_centre(self._camera_for),
+            on_downloaded=self.pipeline.process,
         )  # fmt: skip
         self.finished: asyncio.Task | None = None
 
