@@ -6,8 +6,9 @@
    the ground area of one pixel there) and a view score (0 at the image centre, 1 at a corner).
 2. :func:`merge`: observations of one defect in overlapping images are clustered by ground
    distance (scipy cKDTree pairs, shortest first, union-find): two observations link when they
-   are within ``max(merge_min_m, merge_size_factor x the larger one's long side)`` and their
-   clusters share no capture (two blobs of one image are two defects).
+   are within ``max(merge_min_m, merge_size_factor x the larger one's long side)``, look alike
+   (peak ΔT and area within ``merge_dt_ratio`` / ``merge_area_ratio``, unless one is cut by the
+   image border) and their clusters share no capture (two blobs of one image are two defects).
 3. :func:`classify`: the kind from the best view (lowest view score; a view that touches the
    image border only when no other) by the rules of :class:`ClassifyParams`, the one place
    of the thresholds. Position: the mean of the observations weighted by ``1 / (0.1 + view²)``.
@@ -81,8 +82,10 @@ class ClassifyParams:
     substring_area: tuple[float, float] = (0.15, 0.65)
     hot_module_area: tuple[float, float] = (0.5, 2.5)
     hot_module_min_fill: float = 0.78
-    merge_min_m: float = 0.75  # link distance floor (GPS bias between lanes ~0.5 m)
+    merge_min_m: float = 1.5  # link distance floor (GPS bias between images up to ~1 m)
     merge_size_factor: float = 0.6  # ... or this times the larger blob's long side
+    merge_dt_ratio: float = 2.0  # linked blobs' peak ΔT differ by at most this factor
+    merge_area_ratio: float = 4.0  # ... and their areas (unless one touches the image border)
 
     @property
     def module_area_m2(self) -> float:
@@ -178,7 +181,7 @@ def merge(
         for k in np.argsort(dist, kind="stable"):
             i, j = int(pairs[k, 0]), int(pairs[k, 1])
             limit = max(params.merge_min_m, params.merge_size_factor * max(size[i], size[j]))
-            if dist[k] > limit:
+            if dist[k] > limit or not _alike(obs[i], obs[j], params):
                 continue
             ri, rj = root(i), root(j)
             if ri == rj or caps[ri] & caps[rj]:
@@ -189,6 +192,19 @@ def merge(
     for i, o in enumerate(obs):
         groups.setdefault(root(i), []).append(o)
     return list(groups.values())
+
+
+def _alike(a: Observation, b: Observation, params: ClassifyParams) -> bool:
+    """Could two observations be one defect? Peak ΔT and area within the merge ratios; a view
+    cut by the image border (partial, against a biased background) is alike to anything."""
+    da, db = a.detection, b.detection
+    if da.touches_border or db.touches_border:
+        return True
+    lo, hi = sorted((max(da.peak_dt_k, 1e-6), max(db.peak_dt_k, 1e-6)))
+    if hi > params.merge_dt_ratio * lo:
+        return False
+    lo, hi = sorted((max(a.area_m2, 1e-9), max(b.area_m2, 1e-9)))
+    return hi <= params.merge_area_ratio * lo
 
 
 def classify(obs: Observation, params: ClassifyParams = ClassifyParams()) -> str:

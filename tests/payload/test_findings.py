@@ -125,14 +125,21 @@ def _obs(cap, x, y, size=0.2, view=0.3):
     return Observation(cap, det, lat, lon, 0.02, size, size, [], view)
 
 
-def test_merge_links_by_distance_and_never_within_one_capture():
+def test_merge_links_by_distance_and_likeness_never_within_one_capture():
     obs = [_obs(1, 0, 0), _obs(2, 0.3, 0), _obs(3, 0.1, 0.2), _obs(1, 0.7, 0),  # same cap
-           _obs(4, 5.0, 5.0), _obs(5, 5.0, 5.9)]  # fmt: skip
+           _obs(4, 5.0, 5.0), _obs(5, 5.0, 6.6)]  # fmt: skip
     groups = sorted(sorted(o.capture for o in g) for g in merge(obs))
-    # the two capture-1 blobs are two defects; 5/6 are 0.9 m apart (> 0.75 m floor)
+    # the two capture-1 blobs are two defects; 4/5 are 1.6 m apart (> the 1.5 m floor)
     assert groups == [[1], [1, 2, 3], [4], [5]]
-    big = [_obs(1, 0, 0, size=1.7), _obs(2, 0.95, 0, size=1.7)]  # 0.6 x 1.7 m = 1.02 m
+    big = [_obs(1, 0, 0, size=3.0), _obs(2, 1.75, 0, size=3.0)]  # 0.6 x 3 m = 1.8 m
     assert len(merge(big)) == 1
+    # 1 m apart but 10 K vs 25 K, or 0.02 vs 0.1 m²: two defects, unless one is cut by the border
+    hot, faint, wide = _obs(6, 0, 0), _obs(7, 1.0, 0), _obs(8, 0, 1.0)
+    faint.detection.peak_dt_k = 25.0
+    wide.area_m2 = 0.1
+    assert len(merge([hot, faint])) == 2 and len(merge([hot, wide])) == 2
+    faint.detection.touches_border = True
+    assert len(merge([hot, faint])) == 1
     assert merge([]) == []
 
 
