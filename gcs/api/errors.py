@@ -8,7 +8,6 @@ request validation is 422 naming the first offending field, with every error und
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -17,17 +16,9 @@ from fastapi.responses import JSONResponse
 from pydantic import ValidationError
 
 from gcs.errors import GCSError, PlanningError
+from gcs.service.common import finite
 
-
-def finite(value: Any) -> Any:
-    """``value`` with NaN and infinities replaced by None (JSON has neither)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite(v) for v in value]
-    return value
+__all__ = ["SafeJSONResponse", "finite"]
 
 
 class SafeJSONResponse(JSONResponse):

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from datetime import UTC, datetime
 from typing import Any
 
 from gcs.errors import NotFoundError as NotFound  # an id that names nothing (HTTP 404)
 
-__all__ = ["NotFound", "iso", "jsonable"]
+__all__ = ["NotFound", "finite", "iso", "jsonable"]
 
 
 def iso(t: float) -> str:
@@ -26,3 +27,14 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, list | tuple | set):
         return [jsonable(v) for v in value]
     return str(value)
+
+
+def finite(value: Any) -> Any:
+    """``value`` with NaN and infinities replaced by None (JSON has neither)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value

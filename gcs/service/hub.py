@@ -7,21 +7,39 @@ follows anyway), then the oldest message of any kind; ``dropped`` counts them.""
 from __future__ import annotations
 
 import asyncio
+import json
 from collections import deque
 from typing import Any
 
+from gcs.service.common import finite
+
 OUTBOX_SIZE = 256  # messages per client
+
+
+class Frame(dict):
+    """A message as queued for the clients: one object shared by every outbox, serialised
+    once however many clients send it (``text``)."""
+
+    _text: str | None = None
+
+    @property
+    def text(self) -> str:
+        if self._text is None:
+            self._text = json.dumps(finite(self), separators=(",", ":"))
+        return self._text
 
 
 class Client:
     def __init__(self, size: int = OUTBOX_SIZE):
         self.size = size
-        self.outbox: deque[dict[str, Any]] = deque()
+        self.outbox: deque[Frame] = deque()
         self.dropped = 0
         self._ready = asyncio.Event()
         self.closed = False
 
     def push(self, msg: dict[str, Any]) -> None:
+        if not isinstance(msg, Frame):
+            msg = Frame(msg)
         if self.closed:
             return
         if len(self.outbox) >= self.size:
@@ -35,7 +53,7 @@ class Client:
         self.outbox.append(msg)
         self._ready.set()
 
-    async def next(self) -> dict[str, Any]:
+    async def next(self) -> Frame:
         """The oldest message of the outbox, waiting for one."""
         while not self.outbox:
             self._ready.clear()
@@ -62,5 +80,6 @@ class Hub:
 
     def publish(self, msg: dict[str, Any]) -> None:
         """Queue ``msg`` for every client (never blocks)."""
+        msg = Frame(msg)
         for client in list(self.clients):
             client.push(msg)

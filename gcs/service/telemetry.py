@@ -1,8 +1,12 @@
-"""Live telemetry to the WebSocket clients, batched: every ``1 / hz`` seconds one
+"""Live telemetry to the WebSocket clients, batched: every ``1 / (TICKS * hz)`` seconds one
 ``{"type": "telemetry", "vehicles": [...]}`` message with the vehicles whose state changed
-since the last batch (so each vehicle at most ``hz`` times a second), each with ``stamp``
+since they were last sent and were last sent at least ``1 / hz`` ago (so each vehicle at most
+``hz`` times a second, and a change waits at most one tick, not a whole period), each with
+``stamp``
 (server ``time.time()`` of the newest MAVLink message folded into it). The store's vehicle
-record is refreshed every ``touch_s`` seconds."""
+record is refreshed every ``touch_s`` seconds, in one transaction for the whole fleet, in a
+worker thread: a commit on the loop (10 ms and more on a busy disk) would hold up every packet
+and every client behind it."""
 
 from __future__ import annotations
 
@@ -18,41 +22,61 @@ from gcs.service.hub import Hub
 log = logging.getLogger(__name__)
 
 
+def _log_failure(future: asyncio.Future) -> None:
+    if not future.cancelled() and future.exception() is not None:
+        log.error("recording the fleet failed: %s", future.exception())
+
+
+TICKS = 8  # batches per per-vehicle period
+
+
 class TelemetryService:
     def __init__(self, fleet: FleetService, hub: Hub, hz: float = 5.0, touch_s: float = 5.0):
         self.fleet, self.hub = fleet, hub
         self.period = 1.0 / max(0.1, min(float(hz), 50.0))
         self.touch_s = touch_s
         self._sent: dict[int, float] = {}  # system -> stamp of the last batch it was in
+        self._sent_at: dict[int, float] = {}  # system -> monotonic time of that batch
         self._touched: dict[int, float] = {}
         self._task: asyncio.Task | None = None
+        self._writing: asyncio.Future | None = None
 
     def start(self) -> None:
         self._task = asyncio.create_task(self._loop(), name="telemetry")
 
     def batch(self) -> list[dict[str, Any]]:
-        """The vehicles that changed since the previous batch."""
+        """The vehicles that changed since they were last sent, at most one per period each."""
         out = []
+        now = time.monotonic()
         for system in sorted(self.fleet.network.vehicles):
             state = self.fleet.monitor.states.get(system)
             stamp = state.last_update if state is not None else 0.0
-            if self._sent.get(system) == stamp:
+            recent = now - self._sent_at.get(system, -1e9) < self.period
+            if recent or self._sent.get(system) == stamp:
                 continue
-            self._sent[system] = stamp
+            self._sent[system], self._sent_at[system] = stamp, now
             out.append(self.fleet.get(system))
         return out
 
     def _touch(self, vehicles: list[dict[str, Any]]) -> None:
+        if self._writing is not None and not self._writing.done():
+            return  # the previous write is still going: these vehicles come round again
         now = time.monotonic()
+        due = []
         for v in vehicles:
             if now - self._touched.get(v["system"], -1e9) >= self.touch_s:
                 self._touched[v["system"]] = now
                 last = {k: v[k] for k in ("mode", "armed", "lat", "lon", "alt", "battery_pct")}
-                self.fleet.store.touch_vehicle(v["system"], v["flavour"], state=last)
+                due.append((v["system"], v["flavour"], last))
+        if due:
+            self._writing = asyncio.ensure_future(
+                asyncio.to_thread(self.fleet.store.touch_vehicles, due)
+            )
+            self._writing.add_done_callback(_log_failure)
 
     async def _loop(self) -> None:
         while True:
-            await asyncio.sleep(self.period)
+            await asyncio.sleep(self.period / TICKS)
             try:
                 vehicles = self.batch()
                 if vehicles:
@@ -62,6 +86,9 @@ class TelemetryService:
                 log.exception("telemetry batch failed")
 
     async def close(self) -> None:
+        if self._writing is not None:
+            with contextlib.suppress(Exception):
+                await self._writing
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):

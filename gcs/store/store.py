@@ -217,6 +217,30 @@ class Store(PayloadRecords):
 
         return self._run(tx, write=True, retry=True)
 
+    def touch_vehicles(self, seen: list[tuple[int, str | None, Any]]) -> int:
+        """:meth:`touch_vehicle` for many ``(system, flavour, state)`` in one transaction (the
+        telemetry service records the whole fleet at once); returns how many."""
+        rows = [
+            (clean_fields(Vehicle, "vehicles", {"system": sy, "flavour": fl})["system"], fl, st)
+            for sy, fl, st in seen
+        ]
+
+        def tx(s: Session) -> int:
+            now = utcnow()
+            for system, flavour, state in rows:
+                row = s.get(Vehicle, system)
+                if row is None:
+                    row = Vehicle(system=system, first_seen=now)
+                    s.add(row)
+                row.last_seen = now
+                if flavour is not None:
+                    row.flavour = flavour
+                if state is not None:
+                    row.last_state = state
+            return len(rows)
+
+        return self._run(tx, write=True, retry=True)
+
     def get_vehicle(self, system: int) -> dict[str, Any] | None:
         def tx(s: Session) -> dict[str, Any] | None:
             row = s.get(Vehicle, system)

@@ -35,8 +35,8 @@ async def live(websocket: WebSocket) -> None:
 
         async def send() -> None:
             while True:
-                msg = await client.next()
-                await websocket.send_text(json.dumps(finite(msg)))
+                frame = await client.next()
+                await websocket.send_text(frame.text)
 
         async def receive() -> None:
             while True:
