@@ -10,12 +10,15 @@ links              ``GCS_LINKS=a,b``            ``["udpin:127.0.0.1:14550"]`` (M
                                                 comma-separated or a JSON list)
 db                 ``GCS_DB``                   ``sqlite:///DATA_DIR/gcs.sqlite`` (SQLAlchemy URL)
 data_dir           ``GCS_DATA_DIR``             ``./gcs_data`` (database, images, reports)
-token              ``GCS_TOKEN``                None: :meth:`Settings.ensure_token` makes one
+token              ``GCS_TOKEN``                None (or empty): :meth:`Settings.ensure_token`
+                                                makes one
 system_id          ``GCS_SYSTEM_ID``            255 (our MAVLink system id, 1..255)
 component_id       ``GCS_COMPONENT_ID``         190 (MAV_COMP_ID_MISSIONPLANNER, 1..255)
 cors_origins       ``GCS_CORS_ORIGINS=a,b``     ``[]`` (origins allowed to call the API)
 web_dir            ``GCS_WEB_DIR``              the repository's ``web/`` next to ``gcs/``
 telemetry_hz       ``GCS_TELEMETRY_HZ``         5.0 (max WebSocket telemetry rate per vehicle, Hz)
+link_grace_s       ``GCS_LINK_GRACE_S``         30.0 (s a flying vehicle may be silent before its
+                                                mission fails)
 =================  ===========================  ==============================================
 
 A bad value raises :class:`gcs.errors.ConfigError` with one line naming the setting and its
@@ -74,6 +77,7 @@ class Settings(BaseSettings):
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
     web_dir: Path = DEFAULT_WEB_DIR
     telemetry_hz: float = Field(5.0, gt=0, allow_inf_nan=False)
+    link_grace_s: float = Field(30.0, ge=0, allow_inf_nan=False)
 
     @field_validator("links", "cors_origins", mode="before")
     @classmethod
@@ -95,6 +99,8 @@ class Settings(BaseSettings):
     @field_validator("token")
     @classmethod
     def _token(cls, token: str | None) -> str | None:
+        if token is not None and not token.strip():
+            return None  # GCS_TOKEN= (docker-compose passes an unset variable as empty)
         if token is not None and len(token.strip()) < 8:
             raise ValueError("an API token must have at least 8 characters")
         return token.strip() if token is not None else None

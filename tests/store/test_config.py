@@ -89,6 +89,21 @@ def test_ensure_token_generates_once():
     assert settings_from({}).ensure_token() != token  # random per process start
 
 
+def test_an_empty_token_variable_means_generate_one(monkeypatch):
+    monkeypatch.setenv("GCS_TOKEN", "")  # what docker-compose passes for an unset variable
+    s = settings_from({})
+    assert s.token is None and len(s.ensure_token()) >= 32
+
+
+def test_link_grace_from_the_environment(monkeypatch):
+    assert settings_from({}).link_grace_s == 30.0
+    monkeypatch.setenv("GCS_LINK_GRACE_S", "4.5")
+    assert settings_from({}).link_grace_s == 4.5
+    monkeypatch.setenv("GCS_LINK_GRACE_S", "-1")
+    with pytest.raises(ConfigError, match="link_grace_s"):
+        settings_from({})
+
+
 @pytest.mark.parametrize(
     ("cli", "message"),
     [
