@@ -16,22 +16,22 @@ The steps of :func:`detect`:
    image is taken as all ground (``unimodal="ground"``, the default: nothing found; over a
    ground-mounted plant the strips between rows are always in view, so an image with panels
    is bimodal) or all panel (``"panel"``, e.g. a close-up of one table).
-2. **Local background, two scales.** The median of the panel pixels of each ``block`` x
-   ``block`` tile (robust to a hot spot inside it), then the median of those tile medians over a
-   ``window`` x ``window`` neighbourhood (larger than a module, so a whole hot module is an
-   outlier of its window, not its background), bilinearly interpolated back to every pixel.
-   This follows smooth irradiance drift across the image and module-to-module spread larger
-   than a window.
-3. **Threshold.** Residual ΔT = image - background on the panel, smoothed by a ``smooth_px``
-   box; robust sigma = 1.4826 x MAD of the panel residual (pixel noise plus module-to-module
-   spread, the clutter) and the pixel noise alone (MAD of what the smoothing removed). Grown by
-   hysteresis into ΔT > max(``grow_sigma`` noise, ``grow_min_k``), 8-connected
+2. **Local background, two scales.** The median of the panel pixels of each
+   ``block`` x ``block`` tile (robust to a hot spot inside it), then the median of those tile
+   medians over a ``window`` x ``window`` neighbourhood (larger than a module, so a whole hot
+   module is an outlier of its window, not its background), bilinearly interpolated back to
+   every pixel. This follows smooth irradiance drift across the image and module-to-module
+   spread larger than a window.
+3. **Threshold.** Residual ΔT = image - background on the panel, smoothed by a ``smooth_px`` box
+   (shifted sums); robust sigma = 1.4826 x MAD of the panel residual (pixel noise plus module-
+   to-module spread, the clutter) and the pixel noise alone (MAD of what the smoothing removed).
+   Grown by hysteresis into ΔT > max(``grow_sigma`` noise, ``grow_min_k``), 8-connected
    (scipy.ndimage.label), from seeds that are either *strong*, ΔT > max(``seed_sigma`` sigma,
-   ``seed_min_k``), or *locally significant*: a faint blob (a soiling patch, fainter than a
-   warm module can be) is kept only when it is small (``local_max_m2``), does not touch the
-   image border (a warm module cut by the border looks small) and its peak is above
-   the median of a ring of free panel pixels around it (``ring_px``: its own module) by
-   max(``local_sigma`` noise, ``local_min_k``).
+   ``seed_min_k``), or *locally significant*: a faint blob (a soiling patch, fainter than a warm
+   module can be) is kept only when it is small (``local_max_m2``), does not touch the image
+   border (a warm module cut by the border looks small) and its peak is above the median of a
+   ring of free panel pixels around it (``ring_px``: its own module) by max(``local_sigma``
+   noise, ``local_min_k``).
 4. **Blobs.** The pixels of a grown component at ``area_fraction`` (half) of its peak or more
    (a blurred edge is cut where it crosses half the step: unbiased area); what is left of the
    component beyond ``nested_margin_px`` of that blob is searched again with its own peak (a
@@ -99,6 +99,7 @@ class DetectParams:
     ring_px: tuple[int, int] = (3, 8)  # the ring around a blob: from, to (pixels)
     area_fraction: float = 0.5  # a blob is its grown pixels at >= this fraction of its peak ΔT
     nested_margin_px: int = 3  # rim of a hot blob ignored when searching its component again
+    border_min_width_px: float = 3.0  # blobs at the image border narrower than this are dropped
     min_area_px: int = 4
     min_area_m2: float = 0.005  # with gsd: smaller blobs are dropped (a cell is ~0.025 m²)
     max_area_m2: float | None = 12.0  # with gsd: larger blobs are background failures
@@ -106,8 +107,8 @@ class DetectParams:
     def __post_init__(self) -> None:
         if self.unimodal not in ("panel", "ground"):
             raise ValueError(f"unimodal must be 'panel' or 'ground', not {self.unimodal!r}")
-        if self.block_px < 2 or self.window_px < self.block_px or self.smooth_px < 1:
-            raise ValueError("need block_px >= 2, window_px >= block_px and smooth_px >= 1")
+        if self.block_px < 2 or self.window_px < self.block_px or self.smooth_px % 2 == 0:
+            raise ValueError("need block_px >= 2, window_px >= block_px and an odd smooth_px")
 
 
 @dataclass
@@ -268,6 +269,23 @@ def background(
     return np.repeat(g, h, axis=0)
 
 
+def _box(a: np.ndarray, k: int) -> np.ndarray:
+    """Mean over a k x k box (edges repeated), by shifted sums: several times faster than
+    ndimage.uniform_filter on float32 images."""
+    if k <= 1:
+        return a
+    h, w = a.shape
+    p = np.pad(a, k // 2, mode="edge")
+    rows = p[:h].copy()
+    for i in range(1, k):
+        rows += p[i : i + h]
+    out = rows[:, :w].copy()
+    for j in range(1, k):
+        out += rows[:, j : j + w]
+    out *= np.float32(1.0 / (k * k))
+    return out
+
+
 def _ring_level(
     vv: np.ndarray, uu: np.ndarray, resid: np.ndarray, free: np.ndarray, params: DetectParams
 ) -> float:
@@ -331,11 +349,7 @@ def detect(
         return []
     bg = background(image_k, mask, gsd_m=gsd_m, params=params)
     resid = np.where(mask, image_k - bg, np.float32(0.0))
-    smooth = (
-        ndimage.uniform_filter(resid, params.smooth_px, mode="nearest")
-        if params.smooth_px > 1
-        else resid
-    )
+    smooth = _box(resid, params.smooth_px)
     sample = smooth[::2, ::2][mask[::2, ::2]]
     med = float(np.median(sample))
     sigma = 1.4826 * float(np.median(np.abs(sample - med))) or 1e-3
@@ -451,8 +465,8 @@ def detect(
                 continue
         bbox = (int(u0[k]), int(v0[k]), int(u1[k]), int(v1[k]))
         border = bbox[0] == 0 or bbox[1] == 0 or bbox[2] == w or bbox[3] == h
-        if k > n_first and edge[k]:
-            continue
+        if (k > n_first and edge[k]) or (border and minor[k] < params.border_min_width_px):
+            continue  # a nested blob at the border, or a sliver along the border
         local_dt = None
         if peak[k] < strong_t:  # faint: only a small blob warmer than its own surroundings,
             if area > local_max_px or edge[k]:  # whole in view (not a warm module's corner)

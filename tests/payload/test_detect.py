@@ -384,3 +384,19 @@ def test_hot_spot_next_to_or_inside_a_hot_module_gives_both(same_module):
     assert found[1].peak_dt_k > 15 and found[1].area_m2 < 0.06
     assert found[0].area_m2 == pytest.approx(MODULE_W * MODULE_L, rel=0.2)
     assert 3.5 < found[0].peak_dt_k < 6.0
+
+
+def test_border_slivers_are_dropped_but_cut_defects_kept():
+    scene = Scene()
+    img = scene.render(0.0, 0.0, 20.0, seed=7)
+    mask = panel_mask(img)
+    on = np.flatnonzero(mask[:, -1])  # image rows where a panel reaches the right border
+    start = on[np.flatnonzero(np.diff(on, prepend=-10) > 1)]  # starts of the runs
+    r0 = next(int(r) for r in start if mask[r : r + 60, -1].all())
+    rows = np.arange(r0 + 10, r0 + 50)
+    sliver, cut = img.copy(), img.copy()
+    sliver[rows, -2:] += 5.0
+    cut[rows, -8:] += 5.0
+    assert detect(sliver, gsd_m=GSD) == []
+    (d,) = detect(cut, gsd_m=GSD)
+    assert d.touches_border and d.bbox[2] == W and d.minor_px == pytest.approx(8, abs=1)
