@@ -112,6 +112,11 @@ export const api = {
   action: (id, verb) => request("POST", `/api/missions/${id}/${verb}`),
   vehicles: () => request("GET", "/api/vehicles"),
   events: (since = 0, limit = 200) => request("GET", `/api/events?since=${since}&limit=${limit}`),
+  captures: (id) => request("GET", `/api/missions/${id}/captures`),
+  report: (id) => request("GET", `/api/missions/${id}/report`, undefined, { timeoutMs: 120000 }),
+  missionEvents: (id) => request("GET", `/api/events?mission_id=${id}&limit=5000`),
+  /** `/api/missions/{id}/report.html` or `.../report.geojson`. */
+  reportUrl: (id, file) => `/api/missions/${id}/${file}`,
   exportUrl: (id, format) => `/api/missions/${id}/export?format=${encodeURIComponent(format)}`,
 };
 

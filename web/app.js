@@ -14,6 +14,8 @@ import {
   renderUavTable,
   uavColours,
 } from "./mission.js";
+import { PayloadView } from "./payload.js";
+import { PayloadLayers } from "./payload-layers.js";
 import { ScenarioForm } from "./scenario.js";
 import { TokenBox } from "./token.js";
 
@@ -35,8 +37,10 @@ const map = new MetricMap($("map"), {
 });
 const form = new ScenarioForm(map, () => [...state.vehicles.values()]);
 const events = new EventList($("events"));
+const layers = new PayloadLayers(map, $("map-tooltip"));
+const payload = new PayloadView(layers, $("payload"));
 // for the operator's browser console and the tests (the feed is added below)
-window.gcsDashboard = { state, map, form };
+window.gcsDashboard = { state, map, form, layers, payload };
 
 // -- messages near the actions ---------------------------------------------------------
 function show(id, text) {
@@ -81,6 +85,7 @@ async function select(id) {
 
 function setDetail(detail, { fit = false } = {}) {
   const fresh = !state.detail || state.detail.id !== detail.id || state.detail.plan !== detail.plan;
+  const other = !state.detail || state.detail.id !== detail.id;
   state.detail = detail;
   state.selectedId = detail.id;
   mergeListItem(detail);
@@ -88,6 +93,8 @@ function setDetail(detail, { fit = false } = {}) {
     map.setMission(detail);
     if (fit) map.fit();
   }
+  if (other) payload.open(detail);
+  else payload.update(detail);
   renderDetail();
 }
 
@@ -150,6 +157,7 @@ function missionUpdate(m) {
   if (d && d.id === m.id) {
     const statusChanged = m.status && m.status !== d.status;
     Object.assign(d, m);
+    payload.update(d);
     renderDetail();
     if (statusChanged) refreshDetail();
   }
@@ -171,6 +179,7 @@ function forget(id) {
     state.selectedId = null;
     state.detail = null;
     map.setMission(null);
+    payload.open(null);
     renderDetail();
   }
   renderMissions();
@@ -216,6 +225,7 @@ $("plan").addEventListener("click", async (e) => {
       if (form.source === "draw") form.clear(); // the plan now shows what was drawn
       form.setTool("pan");
       setDetail(detail, { fit: true });
+      form.showPlan(detail.plan);
     } catch (err) {
       show("plan-error", errorText(err));
     }
@@ -298,13 +308,20 @@ function onMessage(msg) {
       break;
     case "event":
       events.add([msg.event]);
+      if (msg.event) payload.onEvent(msg.event);
       if (msg.event?.kind === "mission_deleted") forget(msg.event.detail?.mission);
       break;
     case "mission":
       if (msg.mission) missionUpdate(msg.mission);
       break;
+    case "capture":
+      if (msg.capture) payload.onCapture(msg.capture);
+      break;
+    case "finding":
+      if (msg.finding) payload.onFinding(msg.finding);
+      break;
     default:
-      break; // capture / finding frames belong to the payload view (issue 6)
+      break;
   }
 }
 
@@ -337,6 +354,7 @@ async function poll() {
     await catchUpEvents();
     const d = state.detail;
     if (d && !["planned", "completed", "aborted", "failed"].includes(d.status)) await refreshDetail();
+    await payload.poll();
   } catch {
     // the health badge says why
   }
@@ -363,6 +381,9 @@ window.gcsDashboard.feed = feed;
 
 $("map-fit").addEventListener("click", () => map.fit());
 $("map-trails").addEventListener("click", () => map.clearTrails());
+for (const box of document.querySelectorAll("[data-layer]")) {
+  if (box.tagName === "INPUT") box.addEventListener("change", () => layers.setVisible(box.dataset.layer, box.checked));
+}
 
 async function init() {
   adoptTokenFromUrl();

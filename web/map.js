@@ -13,7 +13,7 @@ const NS = "http://www.w3.org/2000/svg";
 const TRAIL_POINTS = 800; // per vehicle
 const TRAIL_STEP_M = 0.5; // a trail point every half metre moved
 
-function node(tag, attrs = {}, parent = null, text = null) {
+export function node(tag, attrs = {}, parent = null, text = null) {
   const e = document.createElementNS(NS, tag);
   for (const [k, v] of Object.entries(attrs)) if (v !== undefined && v !== null) e.setAttribute(k, v);
   if (text !== null) e.textContent = text;
@@ -43,6 +43,7 @@ export class MetricMap {
     this.shapes = missionShapes(null);
     this.vehicles = new Map(); // system -> {lon, lat, heading, label, uav, trail}
     this.draft = { regions: [], current: [], starts: [] };
+    this.layers = []; // extra layers: {renderData(), renderView()} (payload-layers.js)
     this.build();
     this.listen();
     this.resize();
@@ -54,10 +55,12 @@ export class MetricMap {
     this.gGrid = node("g", { class: "grid" }, s);
     this.gWorld = node("g", { class: "world" }, s);
     this.gRegions = node("g", { class: "regions" }, this.gWorld);
+    this.gPayload = node("g", { class: "payload" }, this.gWorld); // footprints, gaps
     this.gPaths = node("g", { class: "paths" }, this.gWorld);
     this.gTrails = node("g", { class: "trails" }, this.gWorld);
     this.gDraft = node("g", { class: "draft" }, this.gWorld);
     this.gOverlay = node("g", { class: "overlay" }, s);
+    this.gMarkers = node("g", { class: "markers" }, s); // screen-placed layer markers
     this.gChrome = node("g", { class: "chrome" }, s);
   }
 
@@ -269,6 +272,24 @@ export class MetricMap {
     }
     this.renderTrails();
     this.renderDraft();
+    for (const l of this.layers) l.renderData();
+    this.renderView();
+  }
+
+  /** Add a layer: `renderData()` after the origin or mission changed, `renderView()` after
+   * every pan/zoom. */
+  addLayer(layer) {
+    this.layers.push(layer);
+    layer.renderData();
+    layer.renderView();
+  }
+
+  /** Centre the view on a lon/lat, at least `scale` px per metre. */
+  zoomTo([lon, lat], scale = 12) {
+    const [x, y] = this.frame.toLocal(lon, lat);
+    this.view.cx = x;
+    this.view.cy = y;
+    this.view.scale = Math.max(this.view.scale, Math.min(200, scale));
     this.renderView();
   }
 
@@ -305,6 +326,7 @@ export class MetricMap {
     this.svg.dataset.scale = s.toFixed(4);
     this.renderGrid();
     this.renderOverlay();
+    for (const l of this.layers) l.renderView();
     this.renderChrome();
   }
 

@@ -82,6 +82,17 @@ export function renderFigures(dl, plan) {
     ["Lane width", metres(plan.lane_width), "fig-lane"],
     ["Regions", `${(plan.order || []).length}`, "fig-regions"],
   ];
+  const cam = plan.camera;
+  if (cam && typeof cam === "object") {
+    const num = (x, d, unit) => (Number.isFinite(x) ? `${x.toFixed(d)} ${unit}` : "–");
+    rows.push(
+      ["Camera", `${cam.name ?? "?"} at ${num(cam.altitude, 0, "m")}`, "fig-camera"],
+      ["GSD", Number.isFinite(cam.gsd_m) ? `${(cam.gsd_m * 100).toFixed(2)} cm/px` : "–", "fig-gsd"],
+      ["Footprint", `${num(cam.footprint_w, 1, "m")} × ${num(cam.footprint_h, 1, "m")}`, "fig-footprint"],
+      ["Trigger every", num(cam.trigger_distance, 2, "m"), "fig-trigger"],
+      ["Overlap", `side ${pct(cam.side_overlap)} · front ${pct(cam.front_overlap)}`, "fig-overlap"],
+    );
+  }
   for (const [k, v, id] of rows) dl.append(el("dt", { text: k }), el("dd", { text: v, "data-testid": id }));
 }
 

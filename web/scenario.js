@@ -24,7 +24,32 @@ export class ScenarioForm {
     this.$("draw-undo").addEventListener("click", () => this.undo());
     this.$("draw-clear").addEventListener("click", () => this.clear());
     this.$("starts-fleet").addEventListener("click", () => this.startsAtFleet());
+    this.$("opt-camera").addEventListener("change", () => this.cameraChanged());
     this.updateDraft();
+    this.cameraChanged();
+  }
+
+  /** With a camera the lane width comes from it (altitude, side overlap): the field shows
+   * the value the plan returned and cannot be edited; without one the overlaps do not apply. */
+  cameraChanged() {
+    const on = this.$("opt-camera").value !== "";
+    const lane = this.$("opt-lane");
+    if (on && !lane.disabled) this.laneTyped = lane.value;
+    if (!on && lane.disabled) lane.value = this.laneTyped ?? "";
+    if (on) lane.value = "";
+    lane.disabled = on;
+    lane.placeholder = on ? "from the camera" : "file's";
+    lane.title = on ? "derived from the camera, altitude and side overlap (shown after Plan)" : "";
+    for (const id of ["opt-side", "opt-front"]) this.$(id).disabled = !on;
+    this.$("opt-lane").closest("fieldset").classList.toggle("has-camera", on);
+  }
+
+  /** After planning: the derived lane width of a camera plan into the disabled field. */
+  showPlan(plan) {
+    const cam = plan?.camera;
+    if (cam && this.$("opt-camera").value !== "" && Number.isFinite(cam.lane_width)) {
+      this.$("opt-lane").value = String(Number(cam.lane_width.toFixed(2)));
+    }
   }
 
   setSource(source) {
@@ -114,9 +139,21 @@ export class ScenarioForm {
       assigner: this.$("opt-assigner").value,
       spiral_finish: this.$("opt-finish").value,
     };
-    for (const [key, id] of [["lane_width", "opt-lane"], ["altitude", "opt-alt"], ["speed", "opt-speed"]]) {
+    const camera = this.$("opt-camera").value;
+    const fields = [["altitude", "opt-alt"], ["speed", "opt-speed"]];
+    if (!camera) fields.push(["lane_width", "opt-lane"]); // else the camera gives it
+    for (const [key, id] of fields) {
       const raw = this.$(id).value.trim();
       if (raw !== "") o[key] = Number(raw);
+    }
+    if (camera) {
+      o.camera = camera;
+      const overlap = {};
+      for (const [key, id] of [["side", "opt-side"], ["front", "opt-front"]]) {
+        const raw = this.$(id).value.trim();
+        if (raw !== "") overlap[key] = Number(raw);
+      }
+      if (Object.keys(overlap).length) o.overlap = overlap;
     }
     return o;
   }

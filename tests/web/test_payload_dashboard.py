@@ -1,0 +1,193 @@
+"""The dashboard's payload view in a real Chromium against a real `gcs serve` and an emulated
+fleet of 3 flying a camera (`--camera boson640 --plant` the scenario's two 60 x 40 m blocks,
+5 seeded defects): choose the camera (the lane width becomes derived), plan, upload, start,
+see the image footprints come in while flying, then the defect markers, the inspected
+fraction per region, the defects table (click: the map centres on it) and the HTML report."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+
+import pytest
+from playwright.sync_api import expect
+
+from tests.web.conftest import Service, _stop, _wait, free_port
+from tests.web.helpers import DATA, FLEET, HOME, TOKEN
+from tests.web.test_dashboard import T, detail_id, open_dashboard, wait_status, wait_verified
+
+PLANT = DATA / "payload_plant.geojson"  # regions A, B (60 x 40 m) and 3 starts, origin HOME
+
+
+@pytest.fixture(scope="module")
+def camera_service(tmp_path_factory) -> Iterator[Service]:
+    """`gcs serve` and 3 emulated vehicles with a Boson 640 over PLANT (5 defects, seed 3)."""
+    tmp = tmp_path_factory.mktemp("gcs-web-payload")
+    http_port, mav_port = free_port(socket.SOCK_STREAM), free_port(socket.SOCK_DGRAM)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    serve_cmd = [
+        sys.executable, "-m", "gcs", "serve",
+        "--host", "127.0.0.1", "--port", str(http_port),
+        "--data-dir", str(tmp / "data"), "--token", TOKEN,
+        "--link", f"udpin:127.0.0.1:{mav_port}",
+    ]  # fmt: skip
+    fleet_cmd = [
+        sys.executable, "-m", "sim_vehicle", "--count", str(FLEET),
+        "--home", ",".join(str(x) for x in HOME),
+        "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", "20",
+        "--camera", "boson640", "--plant", str(PLANT), "--defects", "5", "--seed", "3",
+        "--truth", str(tmp / "truth.geojson"),
+    ]  # fmt: skip
+    svc = Service(f"http://127.0.0.1:{http_port}", TOKEN, tmp)
+    procs: list[subprocess.Popen] = []
+    try:
+        with open(tmp / "serve.log", "wb") as log:
+            procs.append(subprocess.Popen(serve_cmd, stdout=log, stderr=log, env=env))
+        _wait("gcs serve health", lambda: svc.get("/api/health"), 30, svc)
+        with open(tmp / "fleet.log", "wb") as log:
+            procs.append(subprocess.Popen(fleet_cmd, stdout=log, stderr=log, env=env))
+        _wait(
+            f"{FLEET} vehicles with a position",
+            lambda: sum(v.get("lat") is not None for v in svc.get("/api/vehicles")) >= FLEET,
+            30,
+            svc,
+        )
+        yield svc
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+
+
+def count(page, testid: str) -> int:
+    return page.locator(T(testid)).count()
+
+
+def test_camera_mission_footprints_defects_and_report(page, camera_service, artifacts):
+    service = camera_service
+    open_dashboard(page, service)
+    expect(page.locator(T("live"))).to_have_attribute("data-state", "open")
+
+    # the form: with a camera the lane width is derived (not editable), the overlaps apply
+    lane = page.locator(T("opt-lane"))
+    expect(lane).to_be_enabled()
+    expect(page.locator(T("opt-side"))).to_be_disabled()
+    page.click(T("source-file"))
+    page.set_input_files(T("scenario-file"), str(PLANT))
+    page.fill(T("opt-name"), "thermal blocks")
+    page.select_option(T("opt-camera"), "boson640")
+    expect(lane).to_be_disabled()
+    page.fill(T("opt-alt"), "20")
+    page.fill(T("opt-side"), "0.3")
+    page.fill(T("opt-front"), "0.3")
+    page.click(T("plan"))
+    mid = detail_id(page)
+
+    detail = service.get(f"/api/missions/{mid}")
+    assert detail["options"]["camera"] == "boson640"
+    cam = detail["plan"]["camera"]
+    assert cam["side_overlap"] == 0.3 and cam["front_overlap"] == 0.3
+    assert detail["plan"]["lane_width"] == pytest.approx(cam["lane_width"])
+    expect(lane).to_have_value(str(round(cam["lane_width"], 2)))  # what the plan returned
+    expect(lane).to_be_disabled()
+    expect(page.locator(T("fig-camera"))).to_contain_text("Boson 640")
+    expect(page.locator(T("fig-gsd"))).to_have_text(f"{cam['gsd_m'] * 100:.2f} cm/px")
+    expect(page.locator(T("fig-trigger"))).to_have_text(f"{cam['trigger_distance']:.2f} m")
+    fp = f"{cam['footprint_w']:.1f} m × {cam['footprint_h']:.1f} m"
+    expect(page.locator(T("fig-footprint"))).to_have_text(fp)
+    expect(page.locator(T("fig-overlap"))).to_have_text("side 30 % · front 30 %")
+    expect(page.locator(T("payload"))).to_be_visible()
+    assert count(page, "footprint") == 0
+
+    page.click(T("action-upload"))
+    wait_verified(page, service, mid)
+    wait_status(page, "uploaded")
+    page.click(T("action-start"))
+    wait_status(page, "flying")
+
+    # footprints appear while flying, and keep coming
+    fps = page.locator(T("footprint"))
+    try:
+        expect(fps.first).to_be_attached(timeout=30000)
+    except AssertionError:
+        caps = service.get(f"/api/missions/{mid}/captures")
+        why = f"no footprint drawn; GET captures: {len(caps)}\n{service.tail()}"
+        raise AssertionError(why) from None
+    first = fps.count()
+    page.wait_for_function(
+        "n => document.querySelectorAll('[data-testid=footprint]').length > n",
+        arg=first,
+        timeout=20000,
+    )
+    seen_flying = page.locator(T("detail-status")).inner_text()
+    wait_status(page, "completed", timeout=60000)
+
+    # the analysis ends with findings: markers, the defects table, the report's figures
+    expect(page.locator(T("report-state"))).to_have_attribute("data-state", "loaded", timeout=60000)
+    report = service.get(f"/api/missions/{mid}/report")
+    findings = report["findings"]
+    assert findings, f"the service found no defect: {report['summary']}"
+    expect(page.locator(T("defect"))).to_have_count(len(findings))
+    expect(page.locator(T("defect-row"))).to_have_count(len(findings))
+    caps = service.get(f"/api/missions/{mid}/captures")
+    assert caps and first < len(caps)
+    expect(fps).to_have_count(len(caps))
+    expect(page.locator(T("captures-total"))).to_have_attribute("data-count", str(len(caps)))
+    per_uav: dict[str, int] = {}
+    for c in caps:
+        per_uav[c["uav"]] = per_uav.get(c["uav"], 0) + 1
+    for uav, n in per_uav.items():
+        row = page.locator(f'{T("captures-row")}[data-uav="{uav}"]')
+        expect(row).to_have_attribute("data-count", str(n))
+    colours = page.eval_on_selector_all(
+        T("footprint"), "els => [...new Set(els.map(e => e.dataset.uav + e.getAttribute('fill')))]"
+    )
+    assert len(colours) == len(per_uav)  # one colour per UAV
+    for rid, reg in report["regions"].items():
+        row = page.locator(f'{T("inspected-row")}[data-region="{rid}"]')
+        expect(row).to_contain_text(f"{reg['inspected_fraction'] * 100:.1f} %")
+    kinds = {f["kind"] for f in findings}
+    drawn = set(page.eval_on_selector_all(T("defect"), "els => els.map(e => e.dataset.kind)"))
+    assert drawn == kinds
+
+    # a defect row centres the map on its marker; hovering a marker tells kind and ΔT
+    svg = page.locator(T("map"))
+    box = svg.bounding_box()
+    hottest = max(findings, key=lambda f: f["delta_t_k"])
+    page.click(f'{T("defect-row")}[data-id="{hottest["id"]}"]')
+    marker = page.locator(f'{T("defect")}[data-id="{hottest["id"]}"]')
+    expect(marker).to_have_class("defect k-" + hottest["kind"] + " selected")
+    mb = marker.bounding_box()
+    centre = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    assert abs(mb["x"] + mb["width"] / 2 - centre[0]) < 3
+    assert abs(mb["y"] + mb["height"] / 2 - centre[1]) < 3
+    marker.hover()
+    tip = page.locator(T("map-tooltip"))
+    expect(tip).to_be_visible()
+    expect(tip).to_contain_text(f"ΔT {hottest['delta_t_k']:.1f} K")
+    page.mouse.move(box["x"] + 5, box["y"] + box["height"] - 40)
+    expect(tip).to_be_hidden()
+
+    # layer toggles hide and show a layer
+    page.uncheck(T("layer-footprints"))
+    expect(fps.first).to_be_hidden()
+    page.check(T("layer-footprints"))
+    expect(fps.first).to_be_visible()
+    page.click(T("map-fit"))
+    page.screenshot(path=str(artifacts / "dashboard-payload.png"))
+
+    # the links: report.geojson and the HTML report with its defects table
+    href = page.locator(T("report-geojson")).get_attribute("href")
+    geo = page.request.get(service.base + href)
+    assert geo.status == 200
+    roles = {f["properties"].get("role") for f in geo.json()["features"]}
+    assert {"region", "footprint", "finding"} <= roles
+    with page.context.expect_page(timeout=30000) as popup:
+        page.click(T("report-html"))
+    html = popup.value
+    html.wait_for_load_state(timeout=30000)
+    expect(html.locator("#defect-table tbody tr.defect")).to_have_count(len(findings))
+    html.close()
+    assert seen_flying in ("flying", "completed")
