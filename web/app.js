@@ -302,6 +302,7 @@ function onMessage(msg) {
         for (const m of msg.missions) mergeListItem(m);
       }
       catchUpEvents();
+      payload.poll(); // captures (and the report) missed while the socket was down
       break;
     case "telemetry":
       setVehicles(msg.vehicles || []);
@@ -327,7 +328,9 @@ function onMessage(msg) {
 
 async function catchUpEvents() {
   try {
-    events.add(await api.events(events.lastId, 200));
+    const missed = await api.events(events.lastId, 200);
+    events.add(missed);
+    for (const e of missed) payload.onEvent(e);
   } catch {
     // shown by the health badge
   }

@@ -163,7 +163,7 @@ export class PayloadView {
 
   onEvent(e) {
     if (!this.detail || e.mission_id !== this.detail.id) return;
-    if (DONE_EVENTS.includes(e.kind)) this.loadReport();
+    if (DONE_EVENTS.includes(e.kind) && this.reportState !== "loading") this.loadReport();
   }
 
   // -- panel -----------------------------------------------------------------------------

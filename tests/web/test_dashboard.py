@@ -18,7 +18,7 @@ T = "[data-testid={}]".format
 
 def open_dashboard(page, service, token: str | None = TOKEN) -> None:
     page.goto(service.base + (f"/?token={token}" if token else "/"))
-    expect(page.locator(T("fleet-row"))).to_have_count(FLEET)
+    expect(page.locator(T("fleet-row"))).to_have_count(FLEET, timeout=15000)
 
 
 def detail_id(page) -> int:

@@ -107,21 +107,18 @@ def test_camera_mission_footprints_defects_and_report(page, camera_service, arti
     page.click(T("action-start"))
     wait_status(page, "flying")
 
-    # footprints appear while flying, and keep coming
+    # footprints appear while flying, and keep coming while it flies
     fps = page.locator(T("footprint"))
+    while_flying = """n => document.querySelectorAll('[data-testid=footprint]').length > n
+        && document.querySelector('[data-testid=detail-status]').textContent === 'flying'"""
     try:
-        expect(fps.first).to_be_attached(timeout=30000)
-    except AssertionError:
+        page.wait_for_function(while_flying, arg=0, timeout=30000)
+    except Exception:
         caps = service.get(f"/api/missions/{mid}/captures")
-        why = f"no footprint drawn; GET captures: {len(caps)}\n{service.tail()}"
+        why = f"no footprint drawn while flying; GET captures: {len(caps)}\n{service.tail()}"
         raise AssertionError(why) from None
     first = fps.count()
-    page.wait_for_function(
-        "n => document.querySelectorAll('[data-testid=footprint]').length > n",
-        arg=first,
-        timeout=20000,
-    )
-    seen_flying = page.locator(T("detail-status")).inner_text()
+    page.wait_for_function(while_flying, arg=first, timeout=30000)
     wait_status(page, "completed", timeout=60000)
 
     # the analysis ends with findings: markers, the defects table, the report's figures
@@ -190,4 +187,33 @@ def test_camera_mission_footprints_defects_and_report(page, camera_service, arti
     html.wait_for_load_state(timeout=30000)
     expect(html.locator("#defect-table tbody tr.defect")).to_have_count(len(findings))
     html.close()
-    assert seen_flying in ("flying", "completed")
+
+
+def test_a_finished_camera_mission_opened_later_loads_its_payload(browser, camera_service):
+    """A second operator without a token (polling) opens the mission: its footprints come
+    from GET /captures, its markers, inspected fractions and defects from GET /report."""
+    service = camera_service
+    done = [m for m in service.get("/api/missions") if m["status"] == "completed"]
+    if not done:
+        pytest.skip("needs the camera mission of the test above")
+    mid = done[-1]["id"]
+    caps = service.get(f"/api/missions/{mid}/captures")
+    report = service.get(f"/api/missions/{mid}/report")
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    ctx.set_default_timeout(15000)
+    try:
+        page = ctx.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        open_dashboard(page, service, token=None)
+        page.click(f'{T("mission-item")}[data-id="{mid}"] button')
+        expect(page.locator(T("footprint"))).to_have_count(len(caps))
+        expect(page.locator(T("report-state"))).to_have_attribute("data-state", "loaded")
+        expect(page.locator(T("defect"))).to_have_count(len(report["findings"]))
+        expect(page.locator(T("defect-row"))).to_have_count(len(report["findings"]))
+        expect(page.locator(T("inspected-row"))).to_have_count(len(report["regions"]))
+        page.uncheck(T("layer-defects"))
+        expect(page.locator(T("defect")).first).to_be_hidden()
+        assert not errors, errors
+    finally:
+        ctx.close()
