@@ -80,6 +80,11 @@ def test_camera_mission_footprints_defects_and_report(page, camera_service, arti
     page.select_option(T("opt-camera"), "boson640")
     expect(lane).to_be_disabled()
     page.fill(T("opt-alt"), "20")
+    page.fill(T("opt-side"), "30")  # a percentage: the service's 422 names the field
+    page.click(T("plan"))
+    err = page.locator(T("plan-error"))
+    expect(err).to_contain_text("422: ")
+    expect(err).to_contain_text("(field body.options.overlap.side)")
     page.fill(T("opt-side"), "0.3")
     page.fill(T("opt-front"), "0.3")
     page.click(T("plan"))
@@ -217,3 +222,40 @@ def test_a_finished_camera_mission_opened_later_loads_its_payload(browser, camer
         assert not errors, errors
     finally:
         ctx.close()
+
+
+def test_a_burst_of_captures_is_drawn_in_one_dom_update(page, camera_service):
+    """1500 capture messages fed to the page's handler at once: all drawn, in one batch."""
+    service = camera_service
+    done = [m for m in service.get("/api/missions") if m["status"] == "completed"]
+    if not done:
+        pytest.skip("needs the camera mission of the first test")
+    mid = done[-1]["id"]
+    n0 = len(service.get(f"/api/missions/{mid}/captures"))
+    open_dashboard(page, service)
+    page.click(f'{T("mission-item")}[data-id="{mid}"] button')
+    expect(page.locator(T("footprint"))).to_have_count(n0)
+    added = page.evaluate(
+        """([mid, n]) => new Promise((resolve) => {
+             const g = document.querySelector('[data-layer=footprints]');
+             const batches = [];
+             new MutationObserver((recs) => {
+               for (const r of recs) if (r.addedNodes.length) batches.push(r.addedNodes.length);
+             }).observe(g, { childList: true });
+             const { payload } = window.gcsDashboard;
+             const [lon0, lat0] = [-0.60751, 50.83256];
+             for (let i = 0; i < n; i++) {
+               const lon = lon0 + (i % 50) * 1e-4, lat = lat0 + Math.floor(i / 50) * 1e-4;
+               payload.onCapture({ mission_id: mid, system: 9, uav: 'uav9', image_index: i,
+                 lat, lon, detections: 0, footprint: [[lon, lat], [lon + 8e-5, lat],
+                 [lon + 8e-5, lat + 6e-5], [lon, lat + 6e-5], [lon, lat]] });
+             }
+             requestAnimationFrame(() => setTimeout(() => resolve(batches), 0));
+           })""",
+        [mid, 1500],
+    )
+    assert added == [1500]  # one fragment for the whole burst
+    expect(page.locator(T("footprint"))).to_have_count(n0 + 1500)
+    expect(page.locator(f'{T("captures-row")}[data-uav="uav9"]')).to_have_attribute(
+        "data-count", "1500"
+    )
