@@ -382,6 +382,21 @@ def list_plants() -> list[PlantInfo]:
     return out
 
 
+def plant_name(name_or_index: str | int) -> str:
+    """The full name of the bundled plant named by a 1-based index or a case-insensitive part
+    of its name (PlanningError listing the plants unless exactly one matches)."""
+    names = list(_plants())
+    key = str(name_or_index).strip()
+    norm = re.sub(r"[^a-z0-9]", "", key.lower())
+    hits = [n for n in names if norm and norm in re.sub(r"[^a-z0-9]", "", n.lower())]
+    if key.isdigit():
+        hits = [names[int(key) - 1]] if 1 <= int(key) <= len(names) else []
+    if len(hits) != 1:
+        listing = "; ".join(f"{i} {n}" for i, n in enumerate(names, start=1))
+        raise PlanningError(f"{key!r} names no single plant; use one of: {listing}", "plant")
+    return hits[0]
+
+
 def plant_scenario(
     name_or_index: str | int,
     n_uavs: int = 3,
@@ -402,19 +417,11 @@ def plant_scenario(
     ``start_spacing`` m apart. ``lane_width`` defaults to 5 m; with ``camera`` (and
     ``altitude``, ``overlap``) it comes from the camera as in :func:`load_scenario`.
     """
-    names = list(_plants())
-    key = str(name_or_index).strip()
-    norm = re.sub(r"[^a-z0-9]", "", key.lower())
-    hits = [n for n in names if norm and norm in re.sub(r"[^a-z0-9]", "", n.lower())]
-    if key.isdigit():
-        hits = [names[int(key) - 1]] if 1 <= int(key) <= len(names) else []
-    if len(hits) != 1:
-        listing = "; ".join(f"{i} {n}" for i, n in enumerate(names, start=1))
-        raise PlanningError(f"{key!r} names no single plant; use one of: {listing}", "plant")
+    name = plant_name(name_or_index)
     if isinstance(n_uavs, bool) or not isinstance(n_uavs, int) or n_uavs < 1:
         raise PlanningError(f"need a whole number of UAVs >= 1, got {n_uavs!r}", "n_uavs")
     spacing, offset = number(start_spacing, "start_spacing"), number(start_offset, "start_offset")
-    feats = _plants()[hits[0]]
+    feats = _plants()[name]
     rings = [f["geometry"]["coordinates"][0] for f in feats]
     origin = bbox_origin(*zip(*(p for r in rings for p in r), strict=True))
     frame = LocalFrame(origin)

@@ -1,8 +1,10 @@
 """``gcs up``: the whole system on one machine, the way an operator would run it.
 
-Starts the service (``gcs serve``), an emulated fleet (``sim-vehicle``) standing at the plant,
-submits a mission over one of the bundled real plants through the REST API, uploads and starts
-it, prints the dashboard URL with its token, and follows the mission until it completes. With
+Starts the service (``gcs serve``), an emulated fleet (``sim-vehicle``) standing at the plant
+with thermal cameras over a ground truth with seeded defects, submits an inspection mission over
+one of the bundled real plants through the REST API (lane width and triggers from the camera),
+uploads and starts it, prints the dashboard URL with its token, follows the mission until it
+completes and the images are analysed, and prints the inspection report's figures and URL. With
 ``--exit-when-complete`` it stops everything then (the tests and CI use that); otherwise it
 keeps serving until Ctrl-C, so the dashboard stays up.
 
@@ -13,6 +15,7 @@ HTTP for the mission. The children are stopped on every way out.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import secrets
 import signal
@@ -28,7 +31,7 @@ import httpx
 
 from gcs.errors import GCSError, LinkError, PlanningError
 from gcs.geo import LocalFrame
-from gcs.scenario_io import plant_scenario
+from gcs.scenario_io import plant_name, plant_scenario
 
 READY = "GCS ready:"
 
@@ -146,6 +149,22 @@ def _up(args: argparse.Namespace) -> int:
     token = args.token or os.environ.get("GCS_TOKEN") or secrets.token_urlsafe(24)
     lat, lon = _fleet_home(args.plant, args.uavs, args.lane_width)
     data_dir = Path(args.data_dir)
+    camera = None if args.camera.lower() == "none" else args.camera
+    altitude = args.altitude if args.altitude is not None else (30.0 if camera else 20.0)
+    side, _, front = args.overlap.partition(",")
+    fleet_camera: list[str] = []
+    options: dict[str, Any] = {
+        "pattern": args.pattern, "assigner": "exact", "altitude": altitude, "speed": args.speed,
+    }  # fmt: skip
+    if camera:
+        data_dir.mkdir(parents=True, exist_ok=True)
+        fleet_camera = [
+            "--camera", camera, "--plant", plant_name(args.plant), "--defects", str(args.defects),
+            "--truth", str(data_dir / "truth.geojson"),
+        ]  # fmt: skip
+        options.update(camera=camera, overlap={"side": float(side), "front": float(front or side)})
+    else:
+        options["lane_width"] = args.lane_width
     children = _Children()
     try:
         serve = children.start(
@@ -162,7 +181,7 @@ def _up(args: argparse.Namespace) -> int:
             [sys.executable, "-m", "sim_vehicle", "--count", str(args.uavs),
              "--home", f"{lat:.7f},{lon:.7f},0", "--spacing", "2",
              "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", f"{args.speedup:g}",
-             "--wind", args.wind, "--seed", "1"],
+             "--wind", args.wind, "--seed", "1", *fleet_camera],
             stdout=subprocess.DEVNULL,
         )  # fmt: skip
         headers = {"Authorization": f"Bearer {token}"}
@@ -175,10 +194,8 @@ def _up(args: argparse.Namespace) -> int:
                 "name": f"demo: {args.plant}",
                 "plant": args.plant,
                 "uavs": args.uavs,
-                "options": {"pattern": args.pattern, "assigner": "exact",
-                            "lane_width": args.lane_width, "altitude": args.altitude,
-                            "speed": args.speed},
-            }  # fmt: skip
+                "options": options,
+            }
             mission = _call(client, "POST", "/api/missions", json=body)
             mid = mission["id"]
             plan = mission["plan"]
@@ -186,6 +203,12 @@ def _up(args: argparse.Namespace) -> int:
                 f"mission {mid} planned: {len(plan['order'])} regions, C = {plan['cost']:.0f} m, "
                 f"CV = {plan['cv']:.2f} %, lower bound {plan['lower_bound']:.0f} m"
             )
+            if plan.get("camera"):
+                c = plan["camera"]
+                print(
+                    f"camera {c['name']} at {c['altitude']:g} m: lanes {c['lane_width']:.1f} m, "
+                    f"an image every {c['trigger_distance']:.1f} m, GSD {100 * c['gsd_m']:.1f} cm"
+                )
             _call(client, "POST", f"/api/missions/{mid}/upload", json={})
 
             def uploaded() -> bool:
@@ -200,9 +223,12 @@ def _up(args: argparse.Namespace) -> int:
             _call(client, "POST", f"/api/missions/{mid}/start")
             print(f"mission {mid} started\nDashboard: {url}", flush=True)
             status = _follow(client, mid, args.timeout, children)
-        if status != "completed":
-            raise LinkError(f"mission {mid} ended {status}")
-        print(f"mission {mid} completed", flush=True)
+            if status != "completed":
+                raise LinkError(f"mission {mid} ended {status}")
+            print(f"mission {mid} completed", flush=True)
+            if camera:
+                _inspection(client, mid, data_dir / "truth.geojson", children)
+                print(f"Report: {base}/api/missions/{mid}/report.html", flush=True)
         if not args.exit_when_complete:
             print(f"Dashboard: {url}  (Ctrl-C to stop)", flush=True)
             while True:
@@ -211,6 +237,38 @@ def _up(args: argparse.Namespace) -> int:
     finally:
         children.stop()
     return 0
+
+
+def _inspection(client: httpx.Client, mid: int, truth: Path, children: _Children) -> None:
+    """Wait for the images to be analysed, then print the report's figures (and, since the
+    emulator wrote its ground truth, how many of the seeded defects were found)."""
+
+    def processed() -> str | None:
+        for e in _call(client, "GET", "/api/events", params={"mission_id": mid, "limit": 1000}):
+            if e["kind"] in ("payload_processed", "payload_failed"):
+                return str(e["kind"])
+        return None
+
+    if _wait("the image analysis", 600.0, processed, children) == "payload_failed":
+        raise GCSError(f"mission {mid}: the image analysis failed (see GET /api/events)")
+    report = _call(client, "GET", f"/api/missions/{mid}/report")
+    s = report["summary"]
+    kinds = ", ".join(f"{n} {k}" for k, n in s["defects_by_kind"].items() if n)
+    print(
+        f"inspection: {s['images']} images ({s['images_per_ha']:.0f}/ha), "
+        f"{100 * s['inspected_fraction']:.2f} % of the panels seen, "
+        f"{s['defects']} defects ({kinds or 'none'})"
+    )
+    if truth.exists():
+        from gcs.payload.findings import evaluate
+
+        ev = evaluate(report["findings"], json.loads(truth.read_text()), tolerance_m=1.0)
+        err = ev["error_m"]["median"] if ev["error_m"] else None
+        print(
+            f"against the emulator's truth: {ev['matched']} of {ev['truth']} seeded defects found "
+            f"(recall {ev['recall']:.2f}, precision {ev['precision']:.2f}"
+            + (f", median error {err:.2f} m)" if err is not None else ")")
+        )
 
 
 def _follow(client: httpx.Client, mid: int, timeout: float, children: _Children) -> str:
@@ -235,13 +293,20 @@ def register(subparsers: Any) -> None:
         help="run it all: service + emulated fleet + a demo mission; prints the dashboard URL",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--plant", default="Binsted", help="bundled plant (name or index)")
+    p.add_argument("--plant", default="West Kingsmill", help="bundled plant (name or index)")
     p.add_argument("--uavs", type=int, default=3, help="emulated vehicles (default 3)")
     p.add_argument("--pattern", choices=("spiral", "boustrophedon"), default="spiral")
-    p.add_argument("--lane-width", type=float, default=10.0, help="m (default 10)")
-    p.add_argument("--altitude", type=float, default=20.0, help="m above home (default 20)")
+    p.add_argument(
+        "--camera", default="boson640", help="thermal camera preset, or none (default boson640)"
+    )
+    p.add_argument("--overlap", default="0.3,0.6", help="camera SIDE,FRONT overlap (0.3,0.6)")
+    p.add_argument("--defects", type=int, default=8, help="seeded defects (default 8)")
+    p.add_argument("--lane-width", type=float, default=10.0, help="m, without a camera (10)")
+    p.add_argument(
+        "--altitude", type=float, help="m above home (default 30 with a camera, else 20)"
+    )
     p.add_argument("--speed", type=float, default=8.0, help="m/s (default 8)")
-    p.add_argument("--speedup", type=float, default=20.0, help="emulator speed-up (default 20)")
+    p.add_argument("--speedup", type=float, default=10.0, help="emulator speed-up (default 10)")
     p.add_argument("--wind", default="light", help="emulator wind (default light)")
     p.add_argument("--port", type=int, default=8000, help="HTTP port (a free one if taken)")
     p.add_argument("--data-dir", default="gcs_data", help="the service's data dir")

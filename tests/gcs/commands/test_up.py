@@ -1,5 +1,6 @@
-"""``gcs up`` (what the README's first command runs): the service, an emulated fleet of 3 and a
-demo mission over a real plant, through the real processes and the REST API, to completed."""
+"""``gcs up`` (what the README's first command runs): the service, an emulated fleet of 3 with
+thermal cameras and a demo inspection over a real plant, through the real processes and the
+REST API, to completed and analysed."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ def test_up_flies_the_demo_mission_to_completed_and_prints_the_dashboard_url(tmp
     port = _free_tcp_port()
     data = tmp_path / "data"
     proc = subprocess.run(
-        [sys.executable, "-m", "gcs", "up", "--plant", "West Kingsmill", "--speedup", "50",
+        [sys.executable, "-m", "gcs", "up", "--plant", "West Kingsmill", "--speedup", "20",
          "--port", str(port), "--data-dir", str(data), "--token", "demo-token",
          "--exit-when-complete", "--timeout", "180"],
         capture_output=True, text=True, timeout=280,
@@ -37,6 +38,10 @@ def test_up_flies_the_demo_mission_to_completed_and_prints_the_dashboard_url(tmp
     assert re.search(r"mission 1 planned: 5 regions", out)
     assert "mission 1 uploaded to 3 vehicles" in out
     assert "mission 1 completed" in out
+    assert re.search(r"camera FLIR Boson 640 .* at 30 m: lanes 11\.9 m", out), out
+    found = re.search(r"(\d+) of (\d+) seeded defects found", out)
+    assert found and int(found.group(2)) == 8 and int(found.group(1)) >= 7, out
+    assert f"Report: http://127.0.0.1:{port}/api/missions/1/report.html" in out
     # the service's store (the same file the service wrote) has it, completed, with 3 UAVs
     store = Store.open(data)
     mission = store.get_mission(1)
