@@ -4,8 +4,9 @@ A :class:`Collector` is fed the :class:`gcs.comms.camera.Capture` events of the 
 vehicles (``collector.add(capture)``, e.g. as ``CameraService(on_capture=...)``). Per capture it
 
 1. stores the row (``Store.upsert_capture``, state ``reported``) with its UAV, the mission item
-   the vehicle was flying when the image was taken (:class:`ItemTracker`, from MISSION_CURRENT)
-   and the region its footprint centre lies in;
+   the vehicle was flying when the image was taken (:class:`ItemTracker`, from MISSION_CURRENT),
+   the region its footprint centre lies in and, with a ``footprint`` function (the camera
+   model), its ground footprint from the reported pose (so it is known before the download);
 2. downloads the image with httpx (at most ``concurrency`` at a time, ``retries`` more attempts
    with exponential backoff from ``backoff`` s, ``timeout`` s each) into
    ``data_dir/captures/<mission>/<system>/<index>.png`` (written to a temporary name first, so a
@@ -125,6 +126,29 @@ def footprint_centre(
     return centre
 
 
+def capture_footprint(
+    camera_for: Callable[[int], Any], frame: Any = None
+) -> Callable[[Capture], list[list[float]] | None]:
+    """``ring(capture)``: the image's ground footprint (closed ring of ``[lon, lat]`` degrees,
+    :func:`gcs.payload.georef.footprint`) from the reported pose and the camera model
+    ``camera_for(system)``; None without a model or for a pose that misses the ground."""
+    from gcs.payload.georef import footprint
+
+    def ring(c: Capture) -> list[list[float]] | None:
+        cam = camera_for(c.system)
+        if cam is None or c.q is None:
+            return None
+        try:
+            pts = footprint(cam, c.q, c.lat, c.lon, c.relative_alt, frame=frame)
+        except (GCSError, ValueError):
+            return None
+        if not all(math.isfinite(a + b) for a, b in pts):
+            return None
+        return [[float(a), float(b)] for a, b in pts]
+
+    return ring
+
+
 class Regions:
     """Region ids by WGS84 polygon; ``at(lon, lat)`` is the id of the first that holds it."""
 
@@ -150,6 +174,7 @@ class Collector:
         trackers: Mapping[int, ItemTracker] | None = None,
         regions: Regions | None = None,
         centre: Callable[[Capture], tuple[float, float]] | None = None,
+        footprint: Callable[[Capture], list[list[float]] | None] | None = None,
         on_downloaded: Callable[[dict[str, Any]], Awaitable[Any]] | None = None,
         on_stored: Callable[[dict[str, Any]], Any] | None = None,
         allowed_hosts: Iterable[str] = (),
@@ -159,14 +184,17 @@ class Collector:
         backoff: float = 0.25,
     ):
         """``uavs``: system -> UAV id; ``centre(capture) -> (lon, lat)`` of the footprint
-        centre (default: the camera position, i.e. nadir); ``on_stored(row)`` after each
-        store write (a sync callable: push to clients)."""
+        centre (default: the camera position, i.e. nadir); ``footprint(capture)`` its ground
+        ring stored with the reported row (:func:`capture_footprint`; default none until the
+        pipeline computes it); ``on_stored(row)`` after each store write (a sync callable:
+        push to clients)."""
         self.store, self.mission_id = store, mission_id
         self.dir = Path(data_dir) / "captures" / str(mission_id)
         self.uavs = dict(uavs or {})
         self.trackers = trackers if trackers is not None else {}  # shared: filled later
         self.regions = regions or Regions()
         self.centre = centre or (lambda c: (c.lon, c.lat))
+        self.footprint = footprint
         self.on_downloaded, self.on_stored = on_downloaded, on_stored
         self.allowed_hosts = frozenset(allowed_hosts)
         self.retries, self.timeout, self.backoff = retries, timeout, backoff
@@ -194,6 +222,10 @@ class Collector:
         except GCSError:  # a pose that does not meet the ground
             region = None
         fields.update(uav=self.uavs.get(capture.system), mission_item=item, region=region)
+        if self.footprint is not None:
+            ring = self.footprint(capture)
+            if ring is not None:
+                fields["footprint"] = ring
         self._spawn(self._one(capture.system, capture.image_index, fields))
 
     def _spawn(self, coro: Any) -> None:

@@ -6,7 +6,9 @@ through the service's extension points only:
 * ``network.message_listeners``: the camera client (:class:`gcs.comms.camera.CameraService`)
   and the per-vehicle mission item trackers;
 * ``store.active_assignment(system)``: which mission (and UAV) a capture belongs to;
-* ``hub.publish``: ``{"type": "capture", ...}`` after each processed image and
+* ``hub.publish``: ``{"type": "capture", ...}`` as soon as a capture is reported (state
+  ``reported``, with the footprint from the reported pose and the camera model), again when
+  its image is analysed (with ``detections``) or could not be downloaded (``failed``), and
   ``{"type": "finding", ...}`` after a mission's findings (CONTRACTS.md section 3);
 * a hub client of its own: a ``mission`` message with status completed / failed / aborted
   ends the mission's collection (tail probe, downloads drained) and computes its findings;
@@ -26,7 +28,13 @@ from typing import Any
 from gcs.comms.camera import CameraInfo, CameraService, Capture
 from gcs.geo import LocalFrame
 from gcs.payload.camera import Camera, camera_from, camera_from_information
-from gcs.payload.collector import Collector, ItemTracker, Regions, footprint_centre
+from gcs.payload.collector import (
+    Collector,
+    ItemTracker,
+    Regions,
+    capture_footprint,
+    footprint_centre,
+)
 from gcs.payload.pipeline import Pipeline, finish_mission
 from gcs.planning.types import Origin
 
@@ -65,7 +73,8 @@ class MissionPayload:
         self.collector = Collector(
             store, self.id, owner.data_dir, uavs=uavs, trackers=owner.trackers,
             regions=Regions(self.regions), centre=footprint_centre(self._camera_for),
-            on_downloaded=self.pipeline.process,
+            footprint=capture_footprint(self._camera_for, self.frame),
+            on_downloaded=self.pipeline.process, on_stored=owner._stored,
         )  # fmt: skip
         self.finished: asyncio.Task | None = None
 
@@ -169,6 +178,12 @@ class PayloadService:
             mp = self.missions[mission_id] = MissionPayload(self, m)
         return mp
 
+    def _stored(self, row: dict[str, Any]) -> None:
+        """A collector write: push the reported capture (and a failed download) at once; a
+        downloaded one is pushed when analysed (:meth:`_processed`)."""
+        if row.get("state") in ("reported", "failed"):
+            self.hub.publish({"type": "capture", "capture": capture_message(row)})
+
     def _processed(self, row: dict[str, Any]) -> None:
         self.hub.publish({"type": "capture", "capture": capture_message(row)})
 
@@ -232,11 +247,13 @@ class PayloadService:
 
 
 def capture_message(row: dict[str, Any]) -> dict[str, Any]:
-    """The WebSocket ``capture`` payload of a capture row (CONTRACTS.md section 3)."""
+    """The WebSocket ``capture`` payload of a capture row (CONTRACTS.md section 3);
+    ``detections`` is the number found, None before the image is analysed."""
+    analysis = row.get("analysis")
     return {
         "id": row.get("id"), "mission_id": row["mission_id"], "system": row["system"],
         "uav": row.get("uav"), "image_index": row["image_index"], "lat": row.get("lat"),
         "lon": row.get("lon"), "footprint": row.get("footprint"), "state": row.get("state"),
         "region": row.get("region"),
-        "detections": len((row.get("analysis") or {}).get("detections") or []),
+        "detections": None if analysis is None else len(analysis.get("detections") or []),
     }  # fmt: skip

@@ -180,6 +180,29 @@ def test_a_camera_mission_through_the_api(service, tmp_path):
         pushed = feed.of("capture")
         assert {m["capture"]["image_index"] for m in pushed} == set(range(len(caps)))
         assert all(m["capture"]["mission_id"] == mid and m["capture"]["footprint"] for m in pushed)
+        # each capture is pushed when reported (footprint from the pose, no analysis yet),
+        # then again when analysed; the live footprints keep up with the flight
+        msgs = list(feed.messages)
+        done_at = next(
+            i
+            for i, m in enumerate(msgs)
+            if m["type"] == "mission"
+            and m["mission"]["id"] == mid
+            and m["mission"]["status"] == "completed"
+        )
+        flying = [m["capture"] for m in msgs[:done_at] if m["type"] == "capture"]
+        reported = [x for x in flying if x["state"] == "reported"]
+        assert reported and all(x["footprint"] and x["detections"] is None for x in reported)
+        by_index = {x["image_index"]: x for x in caps}
+        for x in reported:  # the footprint at report time is the one the analysis stored
+            ring = np.asarray(by_index[x["image_index"]]["footprint"])
+            assert np.allclose(np.asarray(x["footprint"]), ring, atol=1e-9)
+        # every capture reported in flight was on the feed, with its footprint, by completion
+        assert {x["image_index"] for x in reported} == set(range(len(caps)))
+        analysed = [m["capture"] for m in pushed if m["capture"]["state"] == "downloaded"]
+        assert {x["image_index"] for x in analysed} == set(range(len(caps)))
+        assert all(x["detections"] is not None for x in analysed)
+        assert sum(x["detections"] for x in analysed) >= 5
     finally:
         feed.close()
         proc.terminate()
