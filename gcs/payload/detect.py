@@ -19,9 +19,10 @@ The steps of :func:`detect`:
 2. **Local background, two scales.** The median of the panel pixels of each
    ``block`` x ``block`` tile (robust to a hot spot inside it), then the median of those tile
    medians over a ``window`` x ``window`` neighbourhood (larger than a module, so a whole hot
-   module is an outlier of its window, not its background), bilinearly interpolated back to
-   every pixel. This follows smooth irradiance drift across the image and module-to-module
-   spread larger than a window.
+   module is an outlier of its window, not its background; at the image border the window
+   keeps its size, shifted inwards, so a hot module there is still a minority of it),
+   bilinearly interpolated back to every pixel. This follows smooth irradiance drift across
+   the image and module-to-module spread larger than a window.
 3. **Threshold.** Residual ΔT = image - background on the panel, smoothed by a ``smooth_px`` box
    (shifted sums); robust sigma = 1.4826 x MAD of the panel residual (pixel noise plus module-
    to-module spread, the clutter) and the pixel noise alone (MAD of what the smoothing removed).
@@ -80,7 +81,10 @@ class DetectParams:
     """Parameters of :func:`detect` (kelvin, pixels, metres). The defaults suit a 640 x 512
     radiometric camera at 1-5 cm/px over ~1 x 1.7 m modules with ~0.05-0.3 K noise."""
 
-    panel_contrast_k: float = 3.0  # Otsu classes must differ by this much to be panel/ground
+    # Otsu classes must differ by this much to be panel/ground: panels in the sun are ~15-25 K
+    # above the ground, whose own texture and table shadows span ~5 K (with 3 K, images over
+    # bare ground split into "warm ground" = panel, and its texture became soiling findings)
+    panel_contrast_k: float = 8.0
     panel_min_fraction: float = 0.02  # ... and the smaller class must hold this pixel share
     unimodal: str = "ground"  # a unimodal image is all "ground" or all "panel"
     block_px: int = 16  # tile of the first (robust) background scale
@@ -248,9 +252,14 @@ def background(
     if not good.any():
         vals = image_k[mask] if mask.any() else image_k.ravel()
         return np.full((h, w), float(np.median(vals)), dtype=np.float32)
-    r = nb // 2
-    padded = np.pad(first, r, constant_values=np.nan)
-    win = np.lib.stride_tricks.sliding_window_view(padded, (nb, nb)).reshape(ny, nx, nb * nb)
+    # the window keeps its full size at the image border, shifted inwards: a window cut by
+    # the border (a quarter of it in a corner) is dominated by a hot module lying there,
+    # which then raised its own background and split into a hot blob and a faint "halo"
+    wy, wx = min(nb, ny), min(nb, nx)
+    win = np.lib.stride_tricks.sliding_window_view(first, (wy, wx))
+    iy = np.clip(np.arange(ny) - wy // 2, 0, ny - wy)
+    ix = np.clip(np.arange(nx) - wx // 2, 0, nx - wx)
+    win = win[iy][:, ix].reshape(ny, nx, wy * wx)
     second = _block_medians(win, np.isfinite(win), 1)
     holes = ~np.isfinite(second)
     if holes.any():  # no panel tile within a window: nearest tile that has one

@@ -36,11 +36,7 @@ from gcs.payload.georef import footprint, pixel_to_ground
 from gcs.payload.inspected import inspected, regions_from_geojson
 from gcs.planning.types import Origin
 
-# Panels in the sun are ~15-25 K above the ground; the ground's own texture and the tables'
-# shadows span ~5 K. With Otsu classes 3 K apart accepted as panel/ground (detect's default),
-# images over bare ground (the empty parts of a region) split into "warm ground" = panel and
-# its texture became soiling findings: 23 false findings on West Kingsmill (12 defects).
-DEFAULT_PARAMS = DetectParams(panel_contrast_k=8.0)
+DEFAULT_PARAMS = DetectParams()
 
 
 def camera_of(row: dict[str, Any], meta: dict[str, Any], default: Camera | None) -> Camera:
