@@ -6,6 +6,7 @@ fraction per region, the defects table (click: the map centres on it) and the HT
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import subprocess
@@ -131,6 +132,15 @@ def test_camera_mission_footprints_defects_and_report(page, camera_service, arti
     report = service.get(f"/api/missions/{mid}/report")
     findings = report["findings"]
     assert findings, f"the service found no defect: {report['summary']}"
+    # one finding per seeded defect, of its kind (a hot module near an image corner once
+    # gave a second blob and a "soiling" halo: 7 findings for 5 defects)
+    from gcs.payload.findings import evaluate
+
+    truth = json.loads((service.logs / "truth.geojson").read_text())
+    score = evaluate(findings, truth, tolerance_m=1.0)
+    kinds = sorted((f["kind"], f["delta_t_k"]) for f in findings)
+    assert score["findings"] == score["truth"] == score["matched"] == 5, kinds
+    assert score["kind_accuracy"] == 1.0, score["confusion"]
     expect(page.locator(T("defect"))).to_have_count(len(findings))
     expect(page.locator(T("defect-row"))).to_have_count(len(findings))
     caps = service.get(f"/api/missions/{mid}/captures")
