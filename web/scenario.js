@@ -5,6 +5,8 @@
 // Drawn regions and starts are kept in WGS84 and sent as a GeoJSON FeatureCollection whose
 // `properties.origin` is the map's origin, so the plan comes back in the frame it was drawn in.
 
+import { request } from "./api.js";
+
 const REGION_IDS = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
 
 export class ScenarioForm {
@@ -26,6 +28,38 @@ export class ScenarioForm {
     this.$("starts-fleet").addEventListener("click", () => this.startsAtFleet());
     this.$("opt-camera").addEventListener("change", () => this.cameraChanged());
     this.updateDraft();
+    this.cameraChanged();
+    this.camerasLoaded = this.loadCameras();
+  }
+
+  /** The camera choice from GET /api/cameras (the presets the service plans with); when the
+   * call fails the choice is "none" only (planning without a camera still works). The
+   * select's `data-state` tells which: loaded | failed. */
+  async loadCameras() {
+    const sel = this.$("opt-camera");
+    let cams = [];
+    try {
+      cams = (await request("GET", "/api/cameras", undefined, { timeoutMs: 10000 })) || [];
+    } catch {
+      cams = [];
+    }
+    const keep = sel.value;
+    const none = document.createElement("option");
+    none.value = "";
+    none.textContent = "none";
+    const opts = [none];
+    for (const c of cams) {
+      const o = document.createElement("option");
+      o.value = c.key;
+      o.textContent = `${c.name} (${c.key})`;
+      const [w, h] = c.resolution || [];
+      const fov = Number.isFinite(c.hfov_deg) ? `, FOV ${c.hfov_deg.toFixed(1)}° × ${c.vfov_deg.toFixed(1)}°` : "";
+      o.title = `${w} × ${h} px, focal ${c.focal_mm} mm${fov}`;
+      opts.push(o);
+    }
+    sel.replaceChildren(...opts);
+    sel.value = opts.some((o) => o.value === keep) ? keep : "";
+    sel.dataset.state = cams.length ? "loaded" : "failed";
     this.cameraChanged();
   }
 

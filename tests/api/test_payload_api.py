@@ -232,3 +232,26 @@ def test_the_service_downloads_after_a_restart_what_was_left_reported(service, t
             assert len(rows) == 3 and all(images.hits[f"/sys4/0000{i}.png"] == 2 for i in range(3))
             r = c.get(f"/api/missions/{mid}/captures/{rows[2]['id']}/image")
             assert r.status_code == 200 and r.content.startswith(b"\x89PNG")
+
+
+def test_camera_presets(service):
+    """GET /api/cameras: every preset of gcs.payload.camera with its optics; each key plans."""
+    import math
+
+    from gcs.payload.camera import PRESETS, camera_from
+
+    svc = service()
+    with svc.client(auth=False) as c:
+        r = c.get("/api/cameras")
+        assert r.status_code == 200
+        body = r.json()
+    assert [x["key"] for x in body] == list(PRESETS)
+    boson = next(x for x in body if x["key"] == "boson640")
+    assert boson["name"] == "FLIR Boson 640 13.6mm"
+    assert boson["resolution"] == [640, 512] and boson["sensor_mm"] == [7.68, 6.144]
+    assert boson["focal_mm"] == 13.6 and boson["pixel_pitch_um"] == 12.0
+    assert boson["hfov_deg"] == pytest.approx(2 * math.degrees(math.atan(7.68 / 27.2)), abs=1e-3)
+    assert boson["vfov_deg"] == pytest.approx(2 * math.degrees(math.atan(6.144 / 27.2)), abs=1e-3)
+    for x in body:  # the name is accepted as well as the key
+        assert camera_from(x["name"]) == camera_from(x["key"]) == PRESETS[x["key"]]
+        assert x["hfov_deg"] > x["vfov_deg"] > 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -78,6 +79,15 @@ def test_camera_mission_footprints_defects_and_report(page, camera_service, arti
     page.click(T("source-file"))
     page.set_input_files(T("scenario-file"), str(PLANT))
     page.fill(T("opt-name"), "thermal blocks")
+    # the camera choice is GET /api/cameras: "none" and every preset, by key
+    cams = service.get("/api/cameras")
+    choice = page.locator(T("opt-camera"))
+    expect(choice).to_have_attribute("data-state", "loaded")
+    keys = choice.locator("option").evaluate_all("os => os.map(o => o.value)")
+    assert keys == ["", *[c["key"] for c in cams]]
+    boson = choice.locator('option[value="boson640"]')
+    expect(boson).to_have_text(f"{cams[0]['name']} (boson640)")
+    expect(boson).to_have_attribute("title", re.compile(r"640 × 512 px, focal 13.6 mm, FOV 31.5°"))
     page.select_option(T("opt-camera"), "boson640")
     expect(lane).to_be_disabled()
     page.fill(T("opt-alt"), "20")
@@ -269,3 +279,30 @@ def test_a_burst_of_captures_is_drawn_in_one_dom_update(page, camera_service):
     expect(page.locator(f'{T("captures-row")}[data-uav="uav9"]')).to_have_attribute(
         "data-count", "1500"
     )
+
+
+def test_without_the_camera_list_the_choice_is_none(browser, camera_service):
+    """GET /api/cameras fails (an older service, a network error): the camera choice offers
+    "none" only and the form still plans without a camera."""
+    service = camera_service
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    ctx.set_default_timeout(15000)
+    try:
+        page = ctx.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.route("**/api/cameras", lambda route: route.abort())
+        open_dashboard(page, service)
+        choice = page.locator(T("opt-camera"))
+        expect(choice).to_have_attribute("data-state", "failed")
+        assert choice.locator("option").evaluate_all("os => os.map(o => o.value)") == [""]
+        expect(page.locator(T("opt-lane"))).to_be_enabled()
+        page.click(T("source-file"))
+        page.set_input_files(T("scenario-file"), str(PLANT))
+        page.fill(T("opt-name"), "no camera list")
+        page.click(T("plan"))
+        mid = detail_id(page)
+        assert "camera" not in (service.get(f"/api/missions/{mid}")["plan"] or {})
+        assert not errors, errors
+    finally:
+        ctx.close()

@@ -1,4 +1,5 @@
-"""``/api/missions/{id}/captures`` and ``/api/missions/{id}/report*``: the payload of a mission.
+"""``/api/missions/{id}/captures`` and ``/api/missions/{id}/report*``: the payload of a mission;
+``/api/cameras``: the camera presets a mission can be planned with.
 
 The payload service (:class:`gcs.payload.service.PayloadService`) is started with the app
 (``startup``) and collects every camera's captures into the store; these routes read them:
@@ -9,6 +10,7 @@ through the service's hub."""
 from __future__ import annotations
 
 import asyncio
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -20,7 +22,8 @@ from gcs.api.deps import MissionId, Svc
 from gcs.api.errors import SafeJSONResponse
 from gcs.errors import NotFoundError
 
-router = APIRouter(prefix="/api/missions", tags=["payload"])
+router = APIRouter(tags=["payload"])
+M = "/api/missions/{mission_id}"
 ERRORS: dict[int | str, dict[str, Any]] = {404: {}}
 CaptureId = Annotated[int, PathParam(ge=1, le=2**31 - 1, description="capture id")]
 
@@ -38,6 +41,26 @@ async def shutdown(services: Any) -> None:
         await payload.close()
 
 
+@router.get("/api/cameras")
+async def cameras() -> list[dict[str, Any]]:
+    """The camera presets (``options.camera`` takes the ``key`` or the ``name``):
+    resolution (px), sensor size (mm), focal length (mm and px), pixel pitch (µm) and the
+    horizontal / vertical fields of view (degrees), in the order of
+    :data:`gcs.payload.camera.PRESETS`."""
+    from gcs.payload.camera import PRESETS
+
+    return [_preset(key, c) for key, c in PRESETS.items()]
+
+
+def _preset(key: str, c: Any) -> dict[str, Any]:
+    return {
+        "key": key, "name": c.name, "resolution": [c.width_px, c.height_px],
+        "sensor_mm": [c.sensor_w_mm, c.sensor_h_mm], "focal_mm": c.focal_mm,
+        "focal_px": round(c.focal_px, 3), "pixel_pitch_um": round(c.pixel_pitch_um, 3),
+        "hfov_deg": round(math.degrees(c.hfov), 3), "vfov_deg": round(math.degrees(c.vfov), 3),
+    }  # fmt: skip
+
+
 async def _mission(svc: Any, mission_id: int) -> dict[str, Any]:
     m = await asyncio.to_thread(svc.store.get_mission, mission_id)
     if m is None:
@@ -45,7 +68,7 @@ async def _mission(svc: Any, mission_id: int) -> dict[str, Any]:
     return m
 
 
-@router.get("/{mission_id}/captures", responses=ERRORS)
+@router.get(M + "/captures", responses=ERRORS)
 async def list_captures(
     mission_id: MissionId,
     svc: Svc,
@@ -58,7 +81,7 @@ async def list_captures(
 
 
 @router.get(
-    "/{mission_id}/captures/{capture_id}/image",
+    M + "/captures/{capture_id}/image",
     responses={**ERRORS, 200: {"content": {"image/png": {}}, "description": "16-bit PNG"}},
     response_class=FileResponse,
 )
@@ -85,7 +108,7 @@ async def _report(svc: Any, mission_id: int) -> dict[str, Any]:
     return await asyncio.to_thread(mission_report, svc.store, mission_id)
 
 
-@router.get("/{mission_id}/report", responses=ERRORS)
+@router.get(M + "/report", responses=ERRORS)
 async def report_json(mission_id: MissionId, svc: Svc) -> dict[str, Any]:
     """The inspection report: summary (coverage, findings by kind, processing time),
     findings, per-region inspected fraction and gaps."""
@@ -93,7 +116,7 @@ async def report_json(mission_id: MissionId, svc: Svc) -> dict[str, Any]:
 
 
 @router.get(
-    "/{mission_id}/report.geojson",
+    M + "/report.geojson",
     responses={**ERRORS, 200: {"content": {"application/geo+json": {}}}},
 )
 async def report_geojson(mission_id: MissionId, svc: Svc) -> SafeJSONResponse:
@@ -102,7 +125,7 @@ async def report_geojson(mission_id: MissionId, svc: Svc) -> SafeJSONResponse:
     return SafeJSONResponse(doc, media_type="application/geo+json")
 
 
-@router.get("/{mission_id}/report.html", responses=ERRORS, response_class=HTMLResponse)
+@router.get(M + "/report.html", responses=ERRORS, response_class=HTMLResponse)
 async def report_html(mission_id: MissionId, svc: Svc) -> HTMLResponse:
     """The report as one self-contained HTML page."""
     return HTMLResponse((await _report(svc, mission_id))["html"])
