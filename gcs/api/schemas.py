@@ -15,9 +15,17 @@ assert set(COMMANDS) == set(Command.__args__)  # type: ignore[attr-defined]
 
 
 class Overlap(BaseModel):
+    """Fractions of the image. The upper bound (0.95) is checked with the camera
+    (:func:`gcs.payload.camera.parse_overlap`), whose 422 tells a percentage from a fraction
+    ("a percentage? use 0.3"), so it is not repeated here."""
+
     model_config = ConfigDict(extra="forbid")
-    side: float | None = Field(None, ge=0.0, lt=1.0, description="side overlap, fraction")
-    front: float | None = Field(None, ge=0.0, lt=1.0, description="front overlap, fraction")
+    side: float | None = Field(
+        None, ge=0.0, allow_inf_nan=False, description="side overlap, fraction (0..0.95)"
+    )
+    front: float | None = Field(
+        None, ge=0.0, allow_inf_nan=False, description="front overlap, fraction (0..0.95)"
+    )
 
 
 class MissionOptions(BaseModel):

@@ -255,3 +255,36 @@ def test_camera_presets(service):
     for x in body:  # the name is accepted as well as the key
         assert camera_from(x["name"]) == camera_from(x["key"]) == PRESETS[x["key"]]
         assert x["hfov_deg"] > x["vfov_deg"] > 0
+
+
+@pytest.mark.parametrize("form", [False, True])
+def test_an_overlap_percentage_gets_a_hint(service, form):
+    """overlap 30 (a percentage) or 1.0 are 422s that say what to give, as JSON or multipart."""
+    import json
+
+    scenario, _ = region_scenario()
+    svc = service()
+    cases = [
+        ({"side": 30}, "options.overlap.side", "a percentage? use 0.3"),
+        ({"side": 0.3, "front": 60}, "options.overlap.front", "a percentage? use 0.6"),
+        ({"front": 1.0}, "options.overlap.front", "outside [0, 0.95]"),
+    ]
+    with svc.client() as c:
+        for overlap, field, hint in cases:
+            options = {"camera": "boson640", "overlap": overlap}
+            if form:
+                r = c.post(
+                    "/api/missions",
+                    files={"file": ("s.json", json.dumps(scenario).encode(), "application/json")},
+                    data={"options": json.dumps(options)},
+                )
+            else:
+                r = c.post("/api/missions", json={"scenario": scenario, "options": options})
+            assert r.status_code == 422, r.text
+            body = r.json()
+            assert body["field"] == field and hint in body["detail"], body
+            assert "give a fraction of the image" in body["detail"]
+        r = c.post("/api/missions", json={"scenario": scenario, "options": {
+            "camera": "boson640", "overlap": {"side": -0.1}}})  # fmt: skip
+        assert r.status_code == 422 and r.json()["field"] == "body.options.overlap.side"
+        assert c.get("/api/missions").json() == []
