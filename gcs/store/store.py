@@ -199,21 +199,10 @@ class Store(PayloadRecords):
     ) -> dict[str, Any]:
         """Record that vehicle ``system`` was seen now; ``flavour`` and ``state`` (JSON) replace
         the stored ones unless None."""
-        given = clean_fields(Vehicle, "vehicles", {"system": system, "flavour": flavour})
-        system = given["system"]
+        system = clean_fields(Vehicle, "vehicles", {"system": system, "flavour": flavour})["system"]
 
         def tx(s: Session) -> dict[str, Any]:
-            now = utcnow()
-            row = s.get(Vehicle, system)
-            if row is None:
-                row = Vehicle(system=system, first_seen=now)
-                s.add(row)
-            row.last_seen = now
-            if flavour is not None:
-                row.flavour = flavour
-            if state is not None:
-                row.last_state = state
-            return self._stored(s, row)
+            return self._stored(s, _seen(s, utcnow(), system, flavour, state))
 
         return self._run(tx, write=True, retry=True)
 
@@ -228,15 +217,7 @@ class Store(PayloadRecords):
         def tx(s: Session) -> int:
             now = utcnow()
             for system, flavour, state in rows:
-                row = s.get(Vehicle, system)
-                if row is None:
-                    row = Vehicle(system=system, first_seen=now)
-                    s.add(row)
-                row.last_seen = now
-                if flavour is not None:
-                    row.flavour = flavour
-                if state is not None:
-                    row.last_state = state
+                _seen(s, now, system, flavour, state)
             return len(rows)
 
         return self._run(tx, write=True, retry=True)
@@ -309,3 +290,17 @@ class Store(PayloadRecords):
     def last_event_id(self) -> int:
         """The id of the newest event (0 when there is none): ``since`` for "from now on"."""
         return self._run(lambda s: s.scalar(select(func.max(Event.id))) or 0)
+
+
+def _seen(s: Session, now: Any, system: int, flavour: str | None, state: Any) -> Vehicle:
+    """The vehicle's row, created if new, marked seen at ``now``."""
+    row = s.get(Vehicle, system)
+    if row is None:
+        row = Vehicle(system=system, first_seen=now)
+        s.add(row)
+    row.last_seen = now
+    if flavour is not None:
+        row.flavour = flavour
+    if state is not None:
+        row.last_state = state
+    return row

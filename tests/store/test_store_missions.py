@@ -171,6 +171,19 @@ def test_vehicles_touch_and_list(store):
     assert store.get_vehicle(99) is None
 
 
+def test_touch_vehicles_records_a_whole_fleet_in_one_call(store):
+    store.touch_vehicle(2, "px4", {"mode": "HOLD"})
+    assert store.touch_vehicles([(1, "ardupilot", {"alt": 5.0}), (2, None, None), (3, "px4", None)])
+    got = {v["system"]: v for v in store.list_vehicles()}
+    assert sorted(got) == [1, 2, 3]
+    assert got[1]["flavour"] == "ardupilot" and got[1]["last_state"] == {"alt": 5.0}
+    assert got[2]["flavour"] == "px4" and got[2]["last_state"] == {"mode": "HOLD"}  # kept
+    assert got[1]["last_seen"] == got[2]["last_seen"] == got[3]["last_seen"]  # one transaction
+    with pytest.raises(ValueError):
+        store.touch_vehicles([(4, "px4", None), ("x", None, None)])
+    assert store.get_vehicle(4) is None  # nothing of a bad batch is written
+
+
 def test_events_since_limit_and_mission_filter(store, mission):
     assert store.last_event_id() == 0
     added = [
