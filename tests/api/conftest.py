@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 
 from tests.api.helpers import HOME, Service, free_port
+from tests.procs import stop
 
 
 @pytest.fixture
@@ -63,12 +64,7 @@ def emulator() -> Iterator[Any]:
 
     yield start
     for proc in procs:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
 
 
 class FakeVehicle:

@@ -16,6 +16,7 @@ from gcs.comms.camera import CAMERA_COMPONENT, CameraClient, CameraService, Capt
 from gcs.comms.dialect import mavlink, new_codec
 from gcs.comms.lossy import Loss, LossyUdpProxy
 from tests.gcs.helpers import free_udp_port
+from tests.procs import stop
 
 SYS = 7
 
@@ -188,12 +189,7 @@ def camera_emulator(port: int, count: int = 1, extra: tuple[str, ...] = ()):
     try:
         yield proc
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
 
 
 def run(coro, timeout: float = 60.0):

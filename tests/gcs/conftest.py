@@ -9,6 +9,8 @@ import sys
 
 import pytest
 
+from tests.procs import stop
+
 
 @pytest.fixture
 def run():
@@ -60,9 +62,4 @@ def emulator():
 
     yield start
     for proc in procs:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
