@@ -1,9 +1,9 @@
 """Live telemetry to the WebSocket clients, batched: every ``1 / (TICKS * hz)`` seconds one
-``{"type": "telemetry", "vehicles": [...]}`` message with the vehicles whose state changed
-since they were last sent and were last sent at least ``1 / hz`` ago (so each vehicle at most
-``hz`` times a second, and a change waits at most one tick, not a whole period), each with
-``stamp``
-(server ``time.time()`` of the newest MAVLink message folded into it). The store's vehicle
+``{"type": "telemetry", "vehicles": [...]}`` message with the vehicles that heard a MAVLink
+message at least ``1 / hz`` after they were last sent, each with ``stamp`` (server
+``time.time()`` of the newest message folded into its state). So each vehicle goes out at most
+``hz`` times a second, and what goes out is at most one tick old: sending the state when the
+period expires instead would send a state up to one message interval old. The store's vehicle
 record is refreshed every ``touch_s`` seconds, in one transaction for the whole fleet, in a
 worker thread: a commit on the loop (10 ms and more on a busy disk) would hold up every packet
 and every client behind it."""
@@ -35,8 +35,7 @@ class TelemetryService:
         self.fleet, self.hub = fleet, hub
         self.period = 1.0 / max(0.1, min(float(hz), 50.0))
         self.touch_s = touch_s
-        self._sent: dict[int, float] = {}  # system -> stamp of the last batch it was in
-        self._sent_at: dict[int, float] = {}  # system -> monotonic time of that batch
+        self._sent: dict[int, float] = {}  # system -> wall time of the last batch it was in
         self._touched: dict[int, float] = {}
         self._task: asyncio.Task | None = None
         self._writing: asyncio.Future | None = None
@@ -45,16 +44,16 @@ class TelemetryService:
         self._task = asyncio.create_task(self._loop(), name="telemetry")
 
     def batch(self) -> list[dict[str, Any]]:
-        """The vehicles that changed since they were last sent, at most one per period each."""
+        """The vehicles with a message newer than a period after their last batch."""
         out = []
-        now = time.monotonic()
+        now = time.time()
         for system in sorted(self.fleet.network.vehicles):
             state = self.fleet.monitor.states.get(system)
             stamp = state.last_update if state is not None else 0.0
-            recent = now - self._sent_at.get(system, -1e9) < self.period
-            if recent or self._sent.get(system) == stamp:
+            last = self._sent.get(system)
+            if last is not None and stamp < last + self.period:
                 continue
-            self._sent[system], self._sent_at[system] = stamp, now
+            self._sent[system] = now
             out.append(self.fleet.get(system))
         return out
 

@@ -6,6 +6,7 @@ mapped vehicle, aborted in flight."""
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import threading
 from typing import Any
@@ -158,6 +159,15 @@ def test_mission_life_cycle_with_live_feed(fleet):
         systems = [v["system"] for v in batch["vehicles"]]
         assert len(systems) == len(set(systems))  # one state per vehicle per batch
         assert all(v["stamp"] > 1e9 for v in batch["vehicles"])
+    # at most telemetry_hz (5) per vehicle: a vehicle goes out again only with a message heard
+    # at least a period after its last batch, so its stamps are a period apart or more
+    stamps: dict[int, list[float]] = {}
+    for batch in batches:
+        for v in batch["vehicles"]:
+            stamps.setdefault(v["system"], []).append(v["stamp"])
+    for system, ts in stamps.items():
+        gaps = [b - a for a, b in itertools.pairwise(ts)]
+        assert len(ts) > 5 and min(gaps) >= 0.2 - 1e-3, (system, min(gaps))
     statuses = [m["mission"]["status"] for m in feed.of("mission") if m["mission"]["id"] == mid]
     for status in ("uploading", "uploaded", "flying", "paused", "completed"):
         assert status in statuses
