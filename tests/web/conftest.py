@@ -130,8 +130,10 @@ def service(tmp_path_factory) -> Iterator[Service]:
             _stop(p)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[object]:
+    # Module scope: Playwright's sync API runs an event loop in this thread while it is open,
+    # and asyncio.run() in any later test would fail beside it.
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
