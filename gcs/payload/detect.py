@@ -44,17 +44,13 @@ The steps of :func:`detect`:
 
 from __future__ import annotations
 
-import io
-import json
 import math
-from dataclasses import asdict, dataclass, field, fields
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy import ndimage
 
-from gcs.errors import GCSError
+from gcs.payload.detect_types import Detection, DetectParams
+from gcs.payload.images import ImageError, load_image
 
 __all__ = [
     "DetectParams",
@@ -67,117 +63,6 @@ __all__ = [
 ]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
-
-
-class ImageError(GCSError, ValueError):
-    """A thermal image cannot be read (not a PNG, not 16-bit grey, bad metadata)."""
-
-    http_status = 422
-    exit_code = 2
-
-
-@dataclass(frozen=True)
-class DetectParams:
-    """Parameters of :func:`detect` (kelvin, pixels, metres). The defaults suit a 640 x 512
-    radiometric camera at 1-5 cm/px over ~1 x 1.7 m modules with ~0.05-0.3 K noise."""
-
-    # Otsu classes must differ by this much to be panel/ground: panels in the sun are ~15-25 K
-    # above the ground, whose own texture and table shadows span ~5 K (with 3 K, images over
-    # bare ground split into "warm ground" = panel, and its texture became soiling findings)
-    panel_contrast_k: float = 8.0
-    panel_min_fraction: float = 0.02  # ... and the smaller class must hold this pixel share
-    unimodal: str = "ground"  # a unimodal image is all "ground" or all "panel"
-    block_px: int = 16  # tile of the first (robust) background scale
-    block_min_fraction: float = 0.25  # tiles with fewer panel pixels give no background sample
-    window_m: float = 4.0  # second background scale when gsd is known (> a module)
-    window_px: int = 144  # ... when it is not
-    smooth_px: int = 3  # box smoothing of the residual before thresholding (1 = none)
-    seed_sigma: float = 5.0  # seed threshold in robust sigmas of the panel residual
-    seed_min_k: float = 2.0  # ... and at least this many kelvin (warm modules reach +1.5 K)
-    grow_sigma: float = 4.0  # hysteresis (grow) threshold in pixel-noise sigmas
-    grow_min_k: float = 0.5  # ... and kelvin
-    local_sigma: float = 6.0  # faint small blobs: contrast to their ring in pixel-noise sigmas
-    local_min_k: float = 1.0  # ... and at least this many kelvin
-    local_max_m2: float = 0.6  # "small": at most this area (with gsd) ...
-    local_max_px: int = 900  # ... or pixels (without)
-    ring_px: tuple[int, int] = (3, 8)  # the ring around a blob: from, to (pixels)
-    area_fraction: float = 0.5  # a blob is its grown pixels at >= this fraction of its peak ΔT
-    nested_margin_px: int = 3  # rim of a hot blob ignored when searching its component again
-    border_min_width_px: float = 3.0  # blobs at the image border narrower than this are dropped
-    min_area_px: int = 4
-    min_area_m2: float = 0.005  # with gsd: smaller blobs are dropped (a cell is ~0.025 m²)
-    max_area_m2: float | None = 12.0  # with gsd: larger blobs are background failures
-
-    def __post_init__(self) -> None:
-        if self.unimodal not in ("panel", "ground"):
-            raise ValueError(f"unimodal must be 'panel' or 'ground', not {self.unimodal!r}")
-        if self.block_px < 2 or self.window_px < self.block_px or self.smooth_px % 2 == 0:
-            raise ValueError("need block_px >= 2, window_px >= block_px and an odd smooth_px")
-
-
-@dataclass
-class Detection:
-    """One warm blob. Pixel coordinates per the module docstring; ΔT in kelvin over the local
-    panel background; lengths of the equivalent rectangle (sqrt(12 x second moment))."""
-
-    u: float  # centroid, px
-    v: float
-    bbox: tuple[int, int, int, int]  # (u0, v0, u1, v1) pixel edges: columns u0..u1-1
-    area_px: int
-    area_m2: float | None  # area_px x gsd², None without gsd
-    peak_dt_k: float  # maximum of the smoothed residual
-    mean_dt_k: float  # mean of the raw residual over the blob
-    background_k: float  # local background temperature at the centroid
-    major_px: float  # length of the blob's long axis (equivalent rectangle), px
-    minor_px: float
-    elongation: float  # major / minor (>= 1)
-    orientation_deg: float  # long axis angle from +u towards +v, (-90, 90]
-    fill: float  # area / (major x minor) of the moments' rectangle: 1 rectangle, 1.05 disc
-    box_fill: float  # area / its oriented box (extents along the axes): 1 rectangle, 0.79 disc
-    touches_border: bool  # the blob reaches the image edge (partly outside the view)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["bbox"] = list(self.bbox)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Detection:
-        """From :meth:`to_dict` output; unknown keys are ignored (older rows: box_fill = fill)."""
-        names = {f.name for f in fields(cls)}
-        args = {k: v for k, v in d.items() if k in names}
-        args["bbox"] = tuple(int(x) for x in args["bbox"])
-        args.setdefault("box_fill", min(float(args.get("fill", 1.0)), 1.0))
-        return cls(**args)
-
-
-def load_image(src: str | Path | bytes) -> tuple[np.ndarray, dict[str, Any]]:
-    """A camera PNG (path or bytes) -> (kelvin float32 array (H, W), metadata dict).
-
-    The metadata is the JSON of the PNG text chunk ``capture`` ({} when absent)."""
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(io.BytesIO(src) if isinstance(src, bytes) else src) as img:
-            img.load()
-            if img.format != "PNG":
-                raise ImageError(f"thermal image must be a PNG, not {img.format}")
-            if img.mode not in ("I;16", "I;16B", "I"):
-                raise ImageError(f"thermal image must be 16-bit grey, not mode {img.mode}")
-            centi = np.asarray(img, dtype=np.uint32 if img.mode == "I" else np.uint16)
-            text = img.info.get("capture")
-    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
-        raise ImageError(f"cannot read the thermal image: {exc}") from None
-    meta: dict[str, Any] = {}
-    if text:
-        try:
-            meta = json.loads(text)
-        except json.JSONDecodeError:
-            raise ImageError("the PNG 'capture' text chunk is not JSON") from None
-        if not isinstance(meta, dict):
-            raise ImageError("the PNG 'capture' text chunk is not a JSON object")
-    return centi.astype(np.float32) / np.float32(100.0), meta
 
 
 def panel_mask(image_k: np.ndarray, params: DetectParams = DetectParams()) -> np.ndarray:

@@ -36,7 +36,7 @@ from shapely.prepared import prep
 
 from gcs.geo import LocalFrame
 from gcs.payload.camera import Camera
-from gcs.payload.detect import Detection
+from gcs.payload.detect_types import Detection
 from gcs.payload.georef import GeorefError, pixel_to_ground
 
 __all__ = [

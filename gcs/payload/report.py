@@ -326,7 +326,7 @@ def finding_thumbnails(
     """Finding key (``id``, else 1-based position) -> PNG thumbnail from the image of its best
     capture (``detail.best_capture``, ``detail.u/v/bbox``); findings whose image file is
     missing or unreadable get none."""
-    from gcs.payload.detect import ImageError, load_image
+    from gcs.payload.images import ImageError, load_image
 
     by_id = {c.get("id"): c for c in captures}
     cache: dict[Any, np.ndarray | None] = {}
