@@ -5,6 +5,7 @@ the processes they started."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -94,9 +95,10 @@ def _wait(what: str, check, timeout: float, service: Service | None = None) -> o
     raise AssertionError(f"{what} not within {timeout} s (last error: {last})\n{logs}")
 
 
-@pytest.fixture(scope="session")
-def service(tmp_path_factory) -> Iterator[Service]:
-    tmp = tmp_path_factory.mktemp("gcs-web")
+@contextlib.contextmanager
+def running_service(tmp: Path, fleet_args: tuple[str, ...] = ()) -> Iterator[Service]:
+    """`gcs serve` and FLEET emulated vehicles (with ``fleet_args``) on free loopback ports,
+    waited for until every vehicle has a position; both stopped on exit."""
     http_port, mav_port = free_port(socket.SOCK_STREAM), free_port(socket.SOCK_DGRAM)
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     serve_cmd = [
@@ -108,7 +110,7 @@ def service(tmp_path_factory) -> Iterator[Service]:
     fleet_cmd = [
         sys.executable, "-m", "sim_vehicle", "--count", str(FLEET),
         "--home", ",".join(str(x) for x in HOME),
-        "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", "20",
+        "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", "20", *fleet_args,
     ]  # fmt: skip
     svc = Service(f"http://127.0.0.1:{http_port}", TOKEN, tmp)
     procs: list[subprocess.Popen] = []
@@ -128,6 +130,12 @@ def service(tmp_path_factory) -> Iterator[Service]:
     finally:
         for p in reversed(procs):
             _stop(p)
+
+
+@pytest.fixture(scope="session")
+def service(tmp_path_factory) -> Iterator[Service]:
+    with running_service(tmp_path_factory.mktemp("gcs-web")) as svc:
+        yield svc
 
 
 @pytest.fixture(scope="module")

@@ -7,18 +7,14 @@ fraction per region, the defects table (click: the map centres on it) and the HT
 from __future__ import annotations
 
 import json
-import os
 import re
-import socket
-import subprocess
-import sys
 from collections.abc import Iterator
 
 import pytest
 from playwright.sync_api import expect
 
-from tests.web.conftest import Service, _stop, _wait, free_port
-from tests.web.helpers import DATA, FLEET, HOME, TOKEN
+from tests.web.conftest import Service, running_service
+from tests.web.helpers import DATA
 from tests.web.test_dashboard import T, detail_id, open_dashboard, wait_status, wait_verified
 
 PLANT = DATA / "payload_plant.geojson"  # regions A, B (60 x 40 m) and 3 starts, origin HOME
@@ -28,39 +24,12 @@ PLANT = DATA / "payload_plant.geojson"  # regions A, B (60 x 40 m) and 3 starts,
 def camera_service(tmp_path_factory) -> Iterator[Service]:
     """`gcs serve` and 3 emulated vehicles with a Boson 640 over PLANT (5 defects, seed 3)."""
     tmp = tmp_path_factory.mktemp("gcs-web-payload")
-    http_port, mav_port = free_port(socket.SOCK_STREAM), free_port(socket.SOCK_DGRAM)
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    serve_cmd = [
-        sys.executable, "-m", "gcs", "serve",
-        "--host", "127.0.0.1", "--port", str(http_port),
-        "--data-dir", str(tmp / "data"), "--token", TOKEN,
-        "--link", f"udpin:127.0.0.1:{mav_port}",
-    ]  # fmt: skip
-    fleet_cmd = [
-        sys.executable, "-m", "sim_vehicle", "--count", str(FLEET),
-        "--home", ",".join(str(x) for x in HOME),
-        "--connect", f"udpout:127.0.0.1:{mav_port}", "--speedup", "20",
+    camera = (
         "--camera", "boson640", "--plant", str(PLANT), "--defects", "5", "--seed", "3",
         "--truth", str(tmp / "truth.geojson"),
-    ]  # fmt: skip
-    svc = Service(f"http://127.0.0.1:{http_port}", TOKEN, tmp)
-    procs: list[subprocess.Popen] = []
-    try:
-        with open(tmp / "serve.log", "wb") as log:
-            procs.append(subprocess.Popen(serve_cmd, stdout=log, stderr=log, env=env))
-        _wait("gcs serve health", lambda: svc.get("/api/health"), 30, svc)
-        with open(tmp / "fleet.log", "wb") as log:
-            procs.append(subprocess.Popen(fleet_cmd, stdout=log, stderr=log, env=env))
-        _wait(
-            f"{FLEET} vehicles with a position",
-            lambda: sum(v.get("lat") is not None for v in svc.get("/api/vehicles")) >= FLEET,
-            30,
-            svc,
-        )
+    )  # fmt: skip
+    with running_service(tmp, camera) as svc:
         yield svc
-    finally:
-        for p in reversed(procs):
-            _stop(p)
 
 
 def count(page, testid: str) -> int:
