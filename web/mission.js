@@ -2,6 +2,8 @@
 // minimum coverage, per-UAV length and share of the route), per-UAV upload state and flight
 // progress. Pure rendering from the service's JSON (docs/CONTRACTS.md section 2).
 
+import { el } from "./dom.js";
+
 export const ACTIONS_BY_STATUS = {
   // which mission buttons make sense in which status (the service has the last word: 409)
   planning: [],
@@ -17,18 +19,6 @@ export const ACTIONS_BY_STATUS = {
 
 const pct = (f, digits = 0) => (Number.isFinite(f) ? `${(f * 100).toFixed(digits)} %` : "–");
 const metres = (m) => (Number.isFinite(m) ? `${m.toFixed(1)} m` : "–");
-
-function el(tag, attrs = {}, ...children) {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === undefined || v === null) continue;
-    if (k === "class") e.className = v;
-    else if (k === "text") e.textContent = v;
-    else e.setAttribute(k, v);
-  }
-  for (const c of children) e.append(c);
-  return e;
-}
 
 function progressBar(fraction, testid, label = null) {
   const f = Math.max(0, Math.min(1, Number(fraction) || 0));

@@ -6,24 +6,13 @@
 // the map zooms to it) and the report links. docs/CONTRACTS.md sections 2 and 3.
 
 import { api } from "./api.js";
+import { el } from "./dom.js";
 import { uavColours } from "./mission.js";
 import { KIND_COLOURS, KIND_LABELS, deltaText } from "./payload-layers.js";
 import { PALETTE } from "./shapes.js";
 
 const ENDED = ["completed", "aborted", "failed"];
 const DONE_EVENTS = ["payload_processed", "payload_failed"];
-
-function el(tag, attrs = {}, ...children) {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === undefined || v === null) continue;
-    if (k === "class") e.className = v;
-    else if (k === "text") e.textContent = v;
-    else e.setAttribute(k, v);
-  }
-  for (const c of children) e.append(c);
-  return e;
-}
 
 /** Does this mission fly a camera (planned with one)? */
 export function hasCamera(detail) {
