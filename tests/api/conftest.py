@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import socket
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -16,7 +15,7 @@ from typing import Any
 import pytest
 
 from tests.api.helpers import HOME, Service, free_port
-from tests.procs import stop
+from tests.procs import start_emulator, stop
 
 
 @pytest.fixture
@@ -43,22 +42,7 @@ def emulator() -> Iterator[Any]:
     procs: list[subprocess.Popen] = []
 
     def start(port: int, count: int = 3, speedup: float = 20.0, autopilot: str = "ardupilot"):
-        cmd = [
-            sys.executable,
-            "-m",
-            "sim_vehicle",
-            "--count",
-            str(count),
-            "--autopilot",
-            autopilot,
-            "--home",
-            f"{HOME[0]},{HOME[1]},{HOME[2]:g}",
-            "--connect",
-            f"udpout:127.0.0.1:{port}",
-            "--speedup",
-            str(speedup),
-        ]
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = start_emulator(port, count, HOME, autopilot, speedup)
         procs.append(proc)
         return proc
 

@@ -4,12 +4,10 @@ emulated vehicles (``sim-vehicle`` subprocesses, stopped by the fixture)."""
 from __future__ import annotations
 
 import asyncio
-import subprocess
-import sys
 
 import pytest
 
-from tests.procs import stop
+from tests.procs import start_emulator, stop
 
 
 @pytest.fixture
@@ -39,24 +37,10 @@ def emulator():
         speedup: float | None = None,
         home_alt: float = 650.0,
     ):
-        cmd = [
-            sys.executable,
-            "-m",
-            "sim_vehicle",
-            "--count",
-            str(count),
-            "--autopilot",
-            autopilot,
-            "--sysid-start",
-            str(sysid_start),
-            "--home",
-            f"40.4168,-3.7038,{home_alt:g}",
-            "--connect",
-            f"udpout:127.0.0.1:{port}",
-        ]
-        if speedup is not None:
-            cmd += ["--speedup", str(speedup)]
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = start_emulator(
+            port, count, (40.4168, -3.7038, home_alt), autopilot, speedup,
+            ("--sysid-start", str(sysid_start)),
+        )  # fmt: skip
         procs.append(proc)
         return proc
 
