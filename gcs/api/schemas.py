@@ -43,6 +43,9 @@ class VehicleBody(BaseModel):
     swap_min: float | None = Field(None, allow_inf_nan=False, description="battery swap, min")
     climb_s: float | None = Field(None, allow_inf_nan=False, description="take off and climb, s")
     land_s: float | None = Field(None, allow_inf_nan=False, description="descend and land, s")
+    accel: float | None = Field(
+        None, allow_inf_nan=False, description="horizontal acceleration at turns, m/s²"
+    )
 
 
 class MissionOptionsBody(BaseModel):

@@ -41,7 +41,7 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-VEHICLE_FLAGS = ("speed", "endurance_min", "reserve", "max_items", "swap_min")
+VEHICLE_FLAGS = ("speed", "endurance_min", "reserve", "max_items", "swap_min", "accel")
 
 
 def add_vehicle_options(p: argparse.ArgumentParser) -> None:
@@ -58,6 +58,13 @@ def add_vehicle_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--swap-min", type=float, metavar="M", help="battery swap at the launch point (3 min)"
+    )
+    p.add_argument(
+        "--accel",
+        type=float,
+        metavar="A",
+        help="horizontal acceleration at turns, m/s² (2.5, ArduPilot's WPNAV_ACCEL): the "
+        "time lost at each turn counts in the sorties' durations",
     )
 
 

@@ -3,7 +3,7 @@
 - **Scenario JSON** (DESIGN.md): ``lane_width``, ``uavs[{id, start}]``, ``regions[{id, polygon}]``,
   optional ``origin {lat, lon, alt}``, ``options {pattern, assigner, spiral_finish, order,
   wp_spacing}`` and ``vehicle {speed, endurance_min, reserve, max_items, swap_min, climb_s,
-  land_s}`` (the limits of one battery and of the autopilot's memory:
+  land_s, accel}`` (the limits of one battery and of the autopilot's memory:
   :class:`~gcs.planning.vehicle.VehicleProfile`; with it the plan is cut into sorties); local
   ENU metres (x east, y north). Instead of ``lane_width``: ``camera`` (a
   preset name or ``{width_px, height_px, sensor_w_mm, sensor_h_mm, focal_mm}``), ``altitude``

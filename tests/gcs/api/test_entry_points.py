@@ -93,7 +93,10 @@ def test_options_vehicle_gives_sorties_through_http(service):
         assert r.status_code == 201, r.text
         plan = r.json()["plan"]
         bad = c.post("/api/missions", json={"plant": PLANT, "options": {"vehicle": {"x": 1}}})
+        neg = {"plant": PLANT, "options": {"vehicle": {"endurance_min": 8, "accel": -1}}}
+        bad_accel = c.post("/api/missions", json=neg)
     assert max(len(u["sorties"]) for u in plan["uavs"]) > 1
     assert all(s["items"] <= 150 for u in plan["uavs"] for s in u["sorties"])
     assert plan["makespan_s"] >= plan["makespan_lower_bound_s"] > 0
     assert bad.status_code == 422
+    assert bad_accel.status_code == 422 and "accel" in bad_accel.text

@@ -174,3 +174,21 @@ def scenario_file_with_lane(tmp_path: Path) -> Path:
     path = tmp_path / "lane.json"
     path.write_text(json.dumps(SCENARIO))  # lane_width 5 m
     return path
+
+
+def test_vehicle_flags_cut_sorties_and_accel_times_the_turns(scenario_file):
+    """--endurance-min cuts sorties; --accel (m/s²) is the time lost at each turn: a gentler
+    vehicle's sorties take longer on the same path; a bad value is one line and exit 2."""
+    durations = {}
+    for accel in ("1.0", "5.0"):
+        res = gcs("plan", str(scenario_file), "--endurance-min", "3", "--accel", accel)
+        assert res.returncode == 0, res.stderr
+        plan = json.loads(res.stdout)
+        sorties = [s for u in plan["uavs"] for s in u["sorties"]]
+        assert sorties and all(s["duration_s"] > 0 for s in sorties)
+        durations[accel] = sum(s["duration_s"] for s in sorties)
+    assert durations["1.0"] > durations["5.0"]
+    res = gcs("plan", str(scenario_file), "--accel", "-1")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "accel" in lines[0]
