@@ -4,8 +4,12 @@ not asserted: the machine is shared), and the server's memory stays bounded."""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import socket
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -229,3 +233,61 @@ def test_the_body_worker_does_not_outlive_a_kill_9(tmp_path):
         assert gone(), kids.stdout
     finally:
         srv.stop()
+
+
+def _sockets(port: int) -> Counter:
+    """TCP states of the sockets on the service's ``port`` (this machine's /proc/net/tcp*:
+    the kernel's own table, so nothing the service says about itself)."""
+    states = {"01": "ESTABLISHED", "08": "CLOSE_WAIT", "06": "TIME_WAIT", "0A": "LISTEN"}
+    out: Counter = Counter()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with contextlib.suppress(FileNotFoundError):
+            for line in Path(table).read_text().splitlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                if int(local.rsplit(":", 1)[1], 16) == port:
+                    out[states.get(state, state)] += 1
+    return out
+
+
+def test_websocket_storm_leaves_no_socket_open(server):
+    """60 WebSocket clients vanish without a closing handshake (30 after reading the hello, 30
+    that never read a byte): the service closes its side of every one (no CLOSE_WAIT left in
+    the kernel's table) and its open files come back to what they were (issue 14's storm
+    left 1000 CLOSE_WAIT sockets and 1 GB of RSS behind)."""
+    from websockets.sync.client import connect
+
+    pid = server.proc.pid
+
+    def fds() -> int:
+        return len(os.listdir(f"/proc/{pid}/fd"))
+
+    with server.client() as c:
+        assert c.get("/api/health").status_code == 200
+    before_fds, before = fds(), _sockets(server.port)
+    url = f"ws://127.0.0.1:{server.port}/api/ws?token={TOKEN}"
+
+    def vanish(read: bool) -> bool:
+        with contextlib.ExitStack() as stack:
+            ws = stack.enter_context(connect(url, open_timeout=30))
+            got = '"hello"' in ws.recv(timeout=30) if read else True
+            ws.socket.shutdown(socket.SHUT_RDWR)  # gone: no close frame, no reply read
+            stack.pop_all()  # and no closing handshake on the way out either
+        ws.socket.close()
+        return got
+
+    with HealthProbe(server.base) as probe, ThreadPoolExecutor(20) as pool:
+        got = list(pool.map(vanish, [True, False] * 30))
+    assert all(got)
+    end = time.monotonic() + 60
+    while time.monotonic() < end:
+        now = _sockets(server.port)
+        calm = now["CLOSE_WAIT"] == 0 and now["ESTABLISHED"] <= before["ESTABLISHED"]
+        if calm and fds() <= before_fds + 2:
+            break
+        time.sleep(0.5)
+    now, f = _sockets(server.port), probe.figures()
+    print(f"ws storm: sockets {dict(before)} -> {dict(now)}, fds {before_fds} -> {fds()}, {f}")
+    assert now["CLOSE_WAIT"] == 0, now
+    assert now["ESTABLISHED"] <= before["ESTABLISHED"], now
+    assert fds() <= before_fds + 2
+    assert f["failures"] == 0
