@@ -39,8 +39,9 @@ def new_progress(status: str = "pending") -> dict[str, Any]:
 
 class MissionRun:
     """``missions``: the UAVs' VehicleMissions; ``assignments``: uav -> assignment dict (kept
-    in step with the store); ``persist(uav)`` writes one assignment; ``on_change(now)`` tells
-    the service that something changed (``now``: tell the clients at once, else throttled);
+    in step with the store); ``persist(uav, later=False)`` writes one assignment (``later``:
+    periodic progress, which may be written in the background); ``on_change(now)`` tells the
+    service that something changed (``now``: tell the clients at once, else throttled);
     ``lost_grace_s``: how long a vehicle may be silent before it counts as lost."""
 
     def __init__(
@@ -51,7 +52,7 @@ class MissionRun:
         assignments: dict[str, dict[str, Any]],
         network: Network,
         monitor: Monitor,
-        persist: Callable[[str], None],
+        persist: Callable[..., None],
         on_change: Callable[[bool], None],
         lost_grace_s: float = 30.0,
     ):
@@ -89,7 +90,7 @@ class MissionRun:
             self.on_change(sent == 1)  # the first item always shows, the rest throttled
             if time.monotonic() - last_persist[0] >= PERSIST_S:  # long uploads: kept as they go
                 last_persist[0] = time.monotonic()
-                self.persist(uav)
+                self.persist(uav, later=True)
 
         try:
             vehicle = self.network.vehicles.get(self.system(uav))

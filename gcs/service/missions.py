@@ -25,6 +25,7 @@ from gcs.service.sortie_build import sortie_run_for
 from gcs.service.sortie_run import SortieRun
 from gcs.service.start_checks import start_distances
 from gcs.service.storage import write_when_space
+from gcs.service.write_behind import WriteBehind
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,8 @@ class MissionService:
         self.runs = records.runs  # one registry: records shows the live assignments of these
         self.lost_grace_s = lost_grace_s  # silence after which a flying vehicle fails
         self.start_max_distance_m = start_max_distance_m  # farther: start refused unless forced
+        # a flight's periodic progress writes, off the event loop (gcs.service.write_behind)
+        self._writer = WriteBehind(self._store_assignment)
 
     # -- the fleet ----------------------------------------------------------------------------
     def _busy(self, system: int, mission_id: int) -> int | None:
@@ -126,14 +129,23 @@ class MissionService:
             raise ConflictError(str(exc)) from None
         return self.records.get(mission_id)
 
-    def _persist(self, mission_id: int, uav: str) -> None:
+    def _persist(self, mission_id: int, uav: str, later: bool = False) -> None:
+        """Store the run's assignment of ``uav``: committed on return, or (``later``: the
+        periodic progress of a flight) by the writer thread, off the event loop."""
         run = self.runs.get(mission_id)
         if run is None:
             return
+        key, fields = (mission_id, uav), run.stored(uav)  # a snapshot: new dicts
+        if later:
+            self._writer.later(key, fields)
+            return
         try:
-            self.store.set_assignment(mission_id, uav, **run.stored(uav))
+            self._writer.now(key, fields)
         except StoreError as exc:  # a full disk: the run goes on, a later write catches up
             log.warning("mission %s %s: progress not stored: %s", mission_id, uav, exc)
+
+    def _store_assignment(self, key: Any, fields: dict[str, Any]) -> None:
+        self.store.set_assignment(key[0], key[1], **fields)  # the writer logs a failure
 
     def _launch(self, run: SortieRun, coro: Any) -> None:
         self.runs[run.mission_id] = run
@@ -301,6 +313,7 @@ class MissionService:
             if run is not None and run.task is not None:
                 run.task.cancel()
                 run.detach()
+        await asyncio.to_thread(self._writer.close)  # what the runs handed over is written
         # a started mission's vehicles all get the command (one may be arming right now);
         # before the start, or after a failure, only those armed
         armed_only = verb == "abort" and m["status"] not in ("flying", "paused")

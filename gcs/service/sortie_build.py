@@ -50,7 +50,7 @@ def sortie_run_for(
     run = SortieRun(
         mid, plan, settings, {u: flavours[u] or "ardupilot" for u in systems}, hook,
         assignments, service.network, service.monitor,
-        persist=lambda uav: service._persist(mid, uav),
+        persist=lambda uav, later=False: service._persist(mid, uav, later=later),
         on_change=lambda now: service.records.notify(mid, force=now),
         on_status=on_status,
         record=lambda kind, detail: service.events.record(kind, mission_id=mid, detail=detail),

@@ -72,7 +72,7 @@ class SortieRun(MissionRun):
         assignments: dict[str, dict[str, Any]],
         network: Any,
         monitor: Any,
-        persist: Callable[[str], None],
+        persist: Callable[..., None],
         on_change: Callable[[bool], None],
         on_status: Callable[[str, str | None], None],
         record: Callable[[str, dict[str, Any]], None],
@@ -234,7 +234,7 @@ class SortieRun(MissionRun):
                 if now - last_persist >= KEEP_S:
                     last_persist = now
                     for u in self.queues:
-                        self.persist(u)
+                        self.persist(u, later=True)  # off the loop (write_behind)
                 self.on_change(False)
                 if status in ("flying", "waiting"):
                     if status != self._status:
