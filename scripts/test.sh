@@ -8,4 +8,5 @@ bash scripts/bootstrap.sh
 bash scripts/chromium.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-exec .venv/bin/python -m pytest "$@"
+# the 30 slowest tests at the end: where the suite's time goes (kept under ~10 min on 2 cores)
+exec .venv/bin/python -m pytest --durations=30 "$@"
