@@ -57,6 +57,9 @@ class MissionRecords:
         self._pending: set[int] = set()
         self._summaries: dict[int, dict[str, Any] | None] = {}  # plans do not change
         self._owners: dict[int, tuple[int, str] | None] = {}  # until the next status change
+        # (status, error) of each mission as set_status committed it: the brief pushed with
+        # every progress message reads no row (set_status is the only writer of a status)
+        self._statuses: dict[int, tuple[str, str | None]] = {}
         fleet.mission_of = self.mission_of
 
     # -- reading ----------------------------------------------------------------------------
@@ -138,15 +141,18 @@ class MissionRecords:
 
     def brief(self, mission_id: int) -> dict[str, Any]:
         """The WebSocket form: id, status, progress, assignments."""
-        m = self.store.mission_status(mission_id)  # not the whole row: it holds the scenario
-        if m is None:
-            raise NotFound(f"no mission {mission_id}")
+        if mission_id not in self._statuses:
+            m = self.store.mission_status(mission_id)  # not the whole row: it holds the scenario
+            if m is None:
+                raise NotFound(f"no mission {mission_id}")
+            self._statuses[mission_id] = (m["status"], m.get("error"))
+        status, error = self._statuses[mission_id]
         assignments = self.assignments(mission_id)
         return {
             "id": mission_id,
-            "status": m["status"],
-            "error": m.get("error"),
-            "progress": self._progress(m["status"], assignments),
+            "status": status,
+            "error": error,
+            "progress": self._progress(status, assignments),
             "assignments": assignments,
         }
 
@@ -181,7 +187,9 @@ class MissionRecords:
     def set_status(self, mission_id: int, status: str, event: str, **fields: Any) -> dict:
         """Commit the new status (and ``fields``), log ``event``, tell the clients and the
         hooks; returns the stored row."""
+        self._statuses.pop(mission_id, None)  # (a failed write must not leave it cached)
         m = self.store.update_mission(mission_id, status=status, **fields)
+        self._statuses[mission_id] = (m["status"], m.get("error"))
         # only this mission's vehicles may change owner: the others stay cached (clearing
         # all cost one store query per vehicle at the next telemetry batch, on the loop)
         systems = {a["system"] for a in self.store.list_assignments(mission_id)}
@@ -220,6 +228,7 @@ class MissionRecords:
         if m["status"] in ("uploading", "flying", "paused", "waiting"):
             raise ConflictError(f"mission {mission_id} is {m['status']}; abort it first")
         self.store.delete_mission(mission_id)
+        self._statuses.pop(mission_id, None)
         self._summaries.pop(mission_id, None)  # SQLite may give the id to the next mission
         self._owners.clear()
         self.events.record(
