@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from gcs.errors import PlanningError
 from gcs.mission.scenario_io import list_plants, plant_scenario
+from gcs.planning.breakdown import TERMS
 from gcs.planning.planner import plan
 from gcs.planning.sorties import within_limits
 from gcs.planning.turns import route_time
@@ -34,7 +35,7 @@ COLUMNS = (
     "plant", "name", "pattern", "assigner", "flyable", "sorties", "makespan_s", "lower_bound_s",
     "ratio", "route_bound_s", "route_ratio", "within_limits", "items_max", "items_total",
     "min_coverage", "flown_ratio", "transit_share", "path_over_area", "plan_ms", "visit_order",
-    "error",
+    *TERMS, "error",
 )  # fmt: skip
 
 
@@ -80,6 +81,8 @@ def plan_row(info, pattern: str, assigner: str, profile: VehicleProfile, uavs: i
         "plan_ms": (time.perf_counter() - t0) * 1e3,
         # the paper's visit order, or the sweep order the planner kept (gcs.planning.sweep)
         "visit_order": p.info.get("visit_order", "paper"),
+        # fleet-seconds per kind (they add up to UAVs x makespan): gcs.planning.breakdown
+        **{t: p.info["makespan_breakdown"][t] for t in TERMS},
         "error": "",
     }
 
@@ -164,7 +167,7 @@ def render(rows, profile: VehicleProfile, uavs: int) -> str:
             f"{sum(r['route_ratio'] <= 1.15 for r in sel)} of {len(sel)}"
         )
     by = {(r["plant"], r["pattern"], r["assigner"]): r for r in ok}
-    lines += ["", *per_plant(by, ok), ""]
+    lines += ["", *per_plant(by, ok), "", *time_breakdown(ok, uavs), ""]
     for a in sorted({r["assigner"] for r in ok}):
         ratios = []
         for p in sorted({r["plant"] for r in ok}):
@@ -204,4 +207,33 @@ def per_plant(by: dict, ok: list) -> list[str]:
                 f"{sp['transit_share']:.2f}, {bf['transit_share']:.2f} | "
                 f"{sp['path_over_area']:.2f}, {bf['path_over_area']:.2f} |"
             )
+    return out
+
+
+_SHORT = {
+    "coverage_s": "coverage", "route_transit_s": "between regions", "out_back_s": "out/back",
+    "turns_s": "turns", "climb_land_s": "climb/land", "swaps_s": "swaps", "idle_s": "idle",
+}  # fmt: skip
+
+
+def time_breakdown(ok: list, uavs: int) -> list[str]:
+    """Per plan: where the UAVs' time goes (gcs.planning.breakdown), in % of UAVs x makespan,
+    and what the lower bound leaves unexplained (1 - LB / makespan)."""
+    out = [
+        "where the time goes, % of UAVs x makespan (coverage at cruise, transit between "
+        "regions, out/back legs, turns and stops, climb/land, swaps, idle); gap = 1 - LB / "
+        "makespan",
+        "",
+        "| plant | pattern | assigner | " + " | ".join(_SHORT[t] for t in TERMS) + " | gap |",
+        "|---|---|---|" + "---|" * (len(TERMS) + 1),
+    ]
+    for r in ok:
+        if "coverage_s" not in r:
+            continue
+        fleet = uavs * r["makespan_s"]
+        cells = " | ".join(f"{100 * r[t] / fleet:.1f}" for t in TERMS)
+        out.append(
+            f"| {r['plant']} {r['name'][:16]} | {r['pattern']} | {r['assigner']} | {cells} | "
+            f"{100 * (1 - 1 / r['ratio']):.1f} |"
+        )
     return out

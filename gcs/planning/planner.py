@@ -22,6 +22,7 @@ from gcs.planning.assign.exact import exact_split
 from gcs.planning.assign.makespan import makespan_split
 from gcs.planning.assign.registry import get_assigner
 from gcs.planning.bounds import lower_bound
+from gcs.planning.breakdown import makespan_breakdown
 from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import dedupe, uav_centroid
 from gcs.planning.keepout import KeepOut, cover, default_fence
@@ -193,6 +194,9 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         makespan_bound=timing.bound,
         makespan_route_bound_s=route_makespan_bound(route, starts, timing.cutter.profile),
         clearance=opts.clearance,
+        makespan_breakdown=makespan_breakdown(
+            route, [u.sorties for u in uavs], timing.cutter.profile
+        ),
     )
     ids = [r.id for r in scenario.regions]
     makespan = max((u.sorties[-1].end_s for u in uavs if u.sorties), default=0.0)
