@@ -33,12 +33,27 @@ usable flight time per sortie ``U`` (endurance with the reserve off), so a sorti
    from the launch points this charges every sortie its way out and back, with the number of
    sorties endurance forces.
 
+**Stops and turns.** Every sortie's planned duration (:class:`gcs.planning.sorties.
+SortieCutter`) counts, whatever it flies, the stops ``F = 3 v / a`` s (a start from rest at the
+launch point, a full stop at its first and at its last route point, a stop back at the launch
+point; :func:`gcs.planning.sorties.sortie_stops_m`), so each argument above runs with
+``c0 + F`` in place of ``c0`` (and ``a = (U - c0 - F) v``). The corners' turn penalties are
+not counted: a disk-footprint argument cannot force them. Under this time model a turn by phi
+split into n turns of phi / n costs ``n p(phi / n)``, which tends to 0 (``p`` is quartic in a
+small angle: ``p ~ 5 v phi^4 / a``), so a corner rounded by many short legs costs its extra
+length and nearly no turn time; any path can be so rounded with the same length up to an
+arbitrarily small amount, and the bounds here see only length (and the item capacity, which
+would limit the waypoints, is not used). The turns the planner's own routes cannot avoid are
+counted by the route bounds, :mod:`gcs.planning.route_bound` and
+:mod:`gcs.planning.split_bound`, which hold for plans along one route.
+
 The bound is ``max(T1, max_r T2_r, T3)``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import shapely
@@ -46,7 +61,14 @@ from shapely.geometry import Polygon
 
 from gcs.planning.bounds import lower_bound
 from gcs.planning.radial_bound import radial_bound
+from gcs.planning.sorties import sortie_stops_m
 from gcs.planning.vehicle import VehicleProfile
+
+
+def with_stops(profile: VehicleProfile) -> VehicleProfile:
+    """``profile`` with the stops ``F`` every sortie pays added to its climb (s): the overhead
+    ``c0 + F`` of a sortie that flies no distance in the planner's time model."""
+    return replace(profile, climb_s=profile.climb_s + sortie_stops_m(profile) / profile.speed)
 
 
 def makespan_lower_bound(
@@ -63,6 +85,7 @@ def makespan_lower_bound(
             "lower_bound": 0.0, "capacity": 0.0, "farthest_region": 0.0, "radial": 0.0,
             "radial_radius": 0.0, "sorties_min": 0,
         }  # fmt: skip
+    profile = with_stops(profile)
     v, c0, sw = profile.speed, profile.overhead_s, profile.swap_s
     quarter = math.pi * l / 4
     lb = lower_bound(regions, starts, l)

@@ -17,6 +17,14 @@ the UAVs, the flight time is ``>= N c0 + (L + d_0 + d_L + E_N) / v``; at most
 the mean of the flying UAVs' times (the sum over u), and at least what the busiest UAV's
 ``ceil(N / k)`` sorties take with no distance. The bound is the least
 of ``max(mean, busiest)`` over the feasible N.
+
+Turns (:mod:`gcs.planning.turns`, as :class:`gcs.planning.sorties.SortieCutter` times them):
+every sortie pays the stops ``F`` (m at cruise, :func:`gcs.planning.sorties.sortie_stops_m`)
+and the turn penalty of every route vertex strictly inside its interval. The N intervals tile
+[0, L] and a boundary is one point, so at most ``N - 1`` vertices (one per interior boundary)
+go unpaid: the sorties pay at least ``Q - (sum of the N - 1 largest penalties)`` of the
+penalties ``Q`` of the whole route, and ``N F``; and a sortie flies at most ``a - F`` metres
+besides its turns (the feasibility test runs with ``a - F``).
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ import math
 import numpy as np
 
 from gcs.planning.route import Route
+from gcs.planning.sorties import corner_penalties_m, sortie_stops_m
 from gcs.planning.vehicle import VehicleProfile
 
 MAX_SORTIES = 200
@@ -54,11 +63,15 @@ def route_makespan_bound(route: Route, homes, profile: VehicleProfile) -> float:
         return 0.0
     d0 = float(np.linalg.norm(homes - pts[0], axis=1).min())
     dl = float(np.linalg.norm(homes - pts[-1], axis=1).min())
-    a = (profile.usable_s - c0) * v
+    stops = sortie_stops_m(profile)
+    a = (profile.usable_s - c0) * v - stops
+    pen = np.sort(corner_penalties_m(route, profile))[::-1]
+    unpaid = np.concatenate([[0.0], np.cumsum(pen)])  # the n - 1 largest: unpaid[n - 1]
 
     def value(n: int, extra: float) -> float:
         used = min(n, k)  # at most this many UAVs fly: the mean is over them
-        mean = (n * c0 + (n - used) * sw + (total + d0 + dl + extra) / v) / used
+        turns = n * stops + max(0.0, float(unpaid[-1] - unpaid[min(n - 1, len(pen))]))
+        mean = (n * c0 + (n - used) * sw + (total + d0 + dl + extra + turns) / v) / used
         m = math.ceil(n / k)
         return max(mean, m * c0 + (m - 1) * sw)
 

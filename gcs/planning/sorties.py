@@ -139,6 +139,26 @@ def _vertex_weights(route: Route, model: ItemModel) -> np.ndarray:
     return w
 
 
+def corner_penalties_m(route: Route, profile: VehicleProfile) -> np.ndarray:
+    """Per route vertex: the turn penalty (:mod:`gcs.planning.turns`) of the corner the upload
+    flies there, as metres at cruise (seconds x speed); 0 at added (collinear) points and at
+    both ends. A sortie pays the penalties of the vertices strictly inside its interval."""
+    pts = route.points
+    corner = np.ones(len(pts), bool) if route.corner is None else route.corner.astype(bool)
+    ci = np.flatnonzero(corner)
+    pen = np.zeros(len(pts))
+    pen[ci] = vertex_penalties(pts[ci], profile.speed, profile.accel) * profile.speed
+    return pen
+
+
+def sortie_stops_m(profile: VehicleProfile) -> float:
+    """``F`` as metres at cruise: what every sortie pays for its stops whatever it flies (a
+    start from rest at the launch point, a full stop at its first and last route point, a stop
+    at the launch point: ``3 v / a`` seconds)."""
+    v, a = profile.speed, profile.accel
+    return (2.0 * stop_penalty(v, a) + 2.0 * (v / a)) * v
+
+
 class SortieCutter:
     """Cuts shares of one route into sorties for the UAVs launching at ``homes`` (k, 2) m."""
 
@@ -155,13 +175,8 @@ class SortieCutter:
         pts = route.points
         self.dist_v = np.linalg.norm(pts[None, :, :] - self.homes[:, None, :], axis=2)  # (k, n)
         # turn penalties (m) at the corners the upload flies, and their prefix: Q[i] = corners < i
-        corner = np.ones(len(pts), bool) if route.corner is None else route.corner.astype(bool)
-        ci = np.flatnonzero(corner)
-        pen = np.zeros(len(pts))
-        pen[ci] = vertex_penalties(pts[ci], profile.speed, profile.accel) * profile.speed
-        self.Q = np.concatenate([[0.0], np.cumsum(pen)])
-        self.fixed_m = (2.0 * stop_penalty(profile.speed, profile.accel)) * profile.speed
-        self.fixed_m += 2.0 * (profile.speed / profile.accel) * profile.speed
+        self.Q = np.concatenate([[0.0], np.cumsum(corner_penalties_m(route, profile))])
+        self.fixed_m = sortie_stops_m(profile)
         # reach vertex i (its own penalty not yet paid): non-decreasing along the route
         self.phi = route.cum[None, :] + self.Q[None, :-1] + self.dist_v
         self.seg = np.diff(pts, axis=0)

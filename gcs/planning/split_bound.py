@@ -23,6 +23,16 @@ than ``g_{j+1}`` for the last j with ``t(i, j) <= T``; the running maximum over 
 reach non-decreasing, an over-estimate of the real one, so the subset DP finding no split at T
 proves that no plan along the route lands by T. Bisection on T. Exact DP only (k <= 14: the
 beam could miss a split and overstate the bound), else 0.
+
+Turns (as :class:`gcs.planning.sorties.SortieCutter` times them): each sortie pays the stops
+``F`` (m at cruise) and the penalty of every route vertex strictly inside its interval. The
+part contains the vertices strictly between ``g_i`` and ``g_j`` (``a <= g_i``, ``b >= g_j``),
+penalties ``Q_in``, and its ``m - 1`` interior cuts leave at most one vertex each unpaid (at
+most ``p_max``, the largest penalty): the sorties pay ``>= Q_in - (m - 1) p_max + m F``. So
+``D`` above becomes ``D + Q_in + m F - (m - 1) p_max`` (``m F - (m - 1) p_max`` grows with m,
+as ``F >= p_max``: one more sortie still costs time), the sorties flying ``<= A`` each gives
+``m >= (D + Q_in + p_max - 2 delta) / (A - F + p_max - 2 delta)``, and ``m = 1`` needs
+``D + Q_in + F <= A``. ``t(i, j)`` keeps its monotonicity (Q_in grows with j, shrinks with i).
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ from gcs.planning.assign.exact import EXACT_MAX_LAYER, _feasible, _Workspace
 from gcs.planning.bisect import bisect_feasible
 from gcs.planning.route import Route
 from gcs.planning.route_bound import _segment_distance
+from gcs.planning.sorties import corner_penalties_m, sortie_stops_m
 from gcs.planning.vehicle import VehicleProfile
 
 GRID = 300  # cells of the coarse grid
@@ -57,6 +68,11 @@ def part_times(route: Route, home, profile: VehicleProfile, grid: np.ndarray) ->
     i = np.arange(n + 1)[:, None]
     j = np.arange(n + 1)[None, :]
     D = np.maximum(0.0, g[j] - g[i] + d[i] + d[j])
+    pen = corner_penalties_m(route, profile)
+    stops, p_max = sortie_stops_m(profile), float(pen.max(initial=0.0))
+    Qc = np.concatenate([[0.0], np.cumsum(pen)])  # Qc[t]: vertices < t
+    # vertices grid[i] + 1 .. grid[j] - 1 (none for j <= i)
+    q_in = np.maximum(0.0, Qc[grid[j]] - Qc[np.minimum(grid[i] + 1, len(pen))])
     # delta over cells max(i - 1, 0) .. min(j, n - 1): prefix minima from each start cell
     lo = np.maximum(i[:, 0] - 1, 0)
     delta = np.full((n + 1, n + 1), np.inf)
@@ -68,11 +84,13 @@ def part_times(route: Route, home, profile: VehicleProfile, grid: np.ndarray) ->
     if np.isinf(A):
         m = np.ones_like(D)
     else:
+        den = A - stops + p_max - 2 * delta
         with np.errstate(divide="ignore", invalid="ignore"):
-            need = np.ceil((D - 2 * delta) / (A - 2 * delta) - 1e-12)
-        m = np.where(D <= A, 1.0, np.where(2 * delta < A, np.maximum(need, 1.0), np.inf))
+            need = np.ceil((D + q_in + p_max - 2 * delta) / den - 1e-12)
+        m = np.where(D + q_in + stops <= A, 1.0, np.where(den > 0, np.maximum(need, 1.0), np.inf))
     with np.errstate(invalid="ignore"):
-        t = m * c0 + (m - 1) * sw + (D + 2 * (m - 1) * delta) / v
+        paid = np.maximum(0.0, q_in - (m - 1) * p_max) + m * stops
+        t = m * c0 + (m - 1) * sw + (D + paid + 2 * (m - 1) * delta) / v
     t = np.where(np.isfinite(m), t, np.inf)
     return np.where(j >= i - 1, t, np.inf)
 

@@ -131,3 +131,19 @@ def test_binds_for_a_far_plant():
     assert b["radial"] > max(b["capacity"], b["farthest_region"]) * 1.05
     assert b["lower_bound"] == b["radial"]
     assert radial_bound(regions, starts, 10.0, prof)["radius"] >= 590.0
+
+
+def test_every_sortie_pays_its_stops():
+    """The bound counts the stops F = 3 v / a every sortie pays whatever it flies: with one
+    sortie per UAV it moves by exactly the change of F (each argument has one c0 + F)."""
+    from gcs.planning.makespan import with_stops
+
+    regions = [Polygon([(40, 20), (160, 20), (160, 110), (40, 110)])]
+    starts = np.array([[0.0, 0.0], [2.0, 0.0]])
+    prof = VehicleProfile(endurance_min=None, speed=5.0, accel=2.5)
+    fast = VehicleProfile(endurance_min=None, speed=5.0, accel=50.0)
+    assert with_stops(prof).overhead_s == pytest.approx(prof.overhead_s + 3 * 5.0 / 2.5)
+    b = makespan_lower_bound(regions, starts, 8.0, prof)
+    f = makespan_lower_bound(regions, starts, 8.0, fast)
+    assert b["sorties_min"] == f["sorties_min"] == 1
+    assert b["lower_bound"] - f["lower_bound"] == pytest.approx(3 * 5.0 / 2.5 - 3 * 5.0 / 50.0)

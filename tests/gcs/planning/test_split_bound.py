@@ -71,11 +71,15 @@ def test_no_random_plan_beats_the_bound(seed):
     assert bound <= best + TOL
     old = route_makespan_bound(route, homes, prof)
     assert old <= min(spans) + TOL
-    # and not vacuous: the bounds ignore turns, so their tightness is against a plan that
-    # (nearly) does not pay for them
-    quick = SortieCutter(route, homes, replace(prof, accel=50.0))
-    assert max(bound, old) > 0.8 * makespan_split(quick).info["makespan"]
-    assert best >= makespan_split(quick).info["makespan"] - TOL  # turns only cost time
+    # and not vacuous: above the plan of a vehicle that (nearly) does not pay for turns, and
+    # the turns the route forces count (a vehicle that brakes harder pays less for them)
+    quick = replace(prof, accel=50.0)
+    assert (
+        max(bound, old) > 0.8 * makespan_split(SortieCutter(route, homes, quick)).info["makespan"]
+    )
+    assert best >= makespan_split(SortieCutter(route, homes, quick)).info["makespan"] - TOL
+    assert bound > split_makespan_bound(route, homes, quick, upper=1e7, grid_cells=60) + 10.0
+    assert old > route_makespan_bound(route, homes, quick) + 10.0
 
 
 def test_one_sortie_each_is_bounded_by_the_balanced_split():
@@ -89,8 +93,9 @@ def test_one_sortie_each_is_bounded_by_the_balanced_split():
     bound = split_makespan_bound(route, homes, prof, upper=1e7)
     assert bound <= p.makespan_s + TOL
     assert bound >= route_makespan_bound(route, homes, prof) - TOL
-    # the bound ignores turns: its tightness is against a plan that (nearly) does not pay them
-    assert bound >= 0.97 * plan(sc, replace(prof, accel=50.0)).makespan_s
+    # the bound counts the route's turns: tight against the plan that pays them
+    assert bound >= 0.97 * p.makespan_s
+    assert bound > split_makespan_bound(route, homes, replace(prof, accel=50.0), upper=1e7) + 10
 
 
 def test_beyond_fourteen_uavs_there_is_no_bound():
