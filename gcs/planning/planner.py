@@ -136,6 +136,10 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
                 order, paths, route, timing, assignment = swept
         else:
             assignment = get_assigner(opts.assigner)(route, starts)
+    elif profile is not None and profile.limited and opts.assigner == "exact":
+        timing, assignment = _makespan_split_if_better(
+            scenario, route, starts, profile, timing, assignment
+        )
     costs = share_costs(route, starts, assignment.shares)
     ko = KeepOut.of(scenario)
     uavs = []
@@ -178,7 +182,7 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     bounds = lower_bound(free, starts, scenario.lane_width)
     # C*_split: the best contiguous split of this very route (exact for up to 14 UAVs; above,
     # a beam search whose value is an upper bound on it, flagged in info).
-    same = opts.assigner == "exact" and not cut
+    same = opts.assigner == "exact" and "cost" in assignment.info
     split = assignment if same else exact_split(route, starts)
     split_lb = float(split.info["cost"])
     info = {k: _jsonable(v) for k, v in assignment.info.items()}
@@ -230,6 +234,26 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         fence=scenario.fence or tuple(default_fence([r.shape for r in scenario.regions], starts)),
         keep_out=scenario.keep_out,
     )
+
+
+def _makespan_split_if_better(scenario, route, starts, profile, timing, assignment):
+    """(timing, assignment): where the paper's split already keeps to the limits, the split of
+    the same route minimising the makespan (turns, the way back, climb and landing counted;
+    :func:`makespan_split`) when it lands earlier, else the paper's. Only for a profile with
+    an endurance: without limits the plan stays the paper's."""
+    today = max(
+        (timing.sorties(u, *sh)[-1].end_s for u, sh in enumerate(assignment.shares) if sh),
+        default=0.0,
+    )
+    timed = sortie_timing(scenario, route, starts, profile, cut=True)
+    try:
+        alt = makespan_split(timed.cutter, timed.lower_bound)
+    except PlanningError:
+        return timing, assignment
+    if alt.info["makespan"] < today - 1e-6:
+        alt.info["split"] = "makespan"
+        return timed, alt
+    return timing, assignment
 
 
 def _sweep_route(scenario, starts, profile, order, timing, assignment):

@@ -123,7 +123,7 @@ def test_sorties_within_limits_and_makespan_above_bound(case):
 def test_a_profile_that_does_not_bind_keeps_todays_plan(case):
     sc, _ = case
     today = plan(sc)
-    loose = VehicleProfile(endurance_min=600.0, max_items=100_000, speed=5.0)
+    loose = VehicleProfile(endurance_min=None, max_items=100_000, speed=5.0)
     p = plan(sc, loose)
     assert p.info["sorties_cut"] is False
     a, b = today.to_dict(), p.to_dict()
@@ -140,6 +140,25 @@ def test_a_profile_that_does_not_bind_keeps_todays_plan(case):
     assert a == b
     assert all(len(u.sorties) == (1 if u.share else 0) for u in today.uavs)
     assert today.makespan_s >= today.makespan_lower_bound_s - TOL
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_an_endurance_that_does_not_bind_gets_the_makespan_split(case):
+    """With an endurance the paper's one sortie each keeps to, the exact assigner still
+    minimises the makespan (turns, the way back): never later than the paper's split, within
+    the limits, above the bound; BINPAT keeps the paper's split."""
+    sc, _ = case
+    today = plan(sc)
+    loose = VehicleProfile(endurance_min=600.0, max_items=100_000, speed=5.0)
+    p = plan(sc, loose)
+    check_sorties(sc, p, loose)
+    assert p.info["sorties_cut"] is False
+    assert p.makespan_s <= today.makespan_s + TOL
+    if sc.options.assigner == "binpat":
+        assert [u.share for u in p.uavs] == [u.share for u in today.uavs]
+    elif p.info.get("split") == "makespan":
+        assert p.makespan_s < today.makespan_s
 
 
 def test_exact_makespan_not_worse_than_binpat_cut():
