@@ -10,6 +10,7 @@ coverage.
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 import shapely
@@ -26,8 +27,10 @@ from gcs.planning.breakdown import makespan_breakdown
 from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import dedupe, uav_centroid
 from gcs.planning.keepout import KeepOut, cover, default_fence
+from gcs.planning.lanes import fastest_lanes
 from gcs.planning.order import visit_order
 from gcs.planning.patterns import PATTERNS
+from gcs.planning.patterns.boustrophedon import boustrophedon
 from gcs.planning.route import Route, densify, polyline_length
 from gcs.planning.route_bound import route_makespan_bound
 from gcs.planning.simplify import simplify_region_path
@@ -49,13 +52,16 @@ def build_route(
     simplify: bool = False,
     raw: list[np.ndarray] | None = None,
     order: list[int] | None = None,
+    lanes: dict | None = None,
 ) -> tuple[list[int], list[np.ndarray], Route]:
     """Visit order (region indices), the coverage path of each region in that order, and the
     densified global route. ``simplify``: each region path loses the vertices that do not
     change it beyond a tolerance (:mod:`gcs.planning.simplify`, coverage kept; its end points
     stay, so the next region's path starts as without it). ``raw``: the paths a call without
     ``simplify`` returned for this scenario, reused instead of being computed again.
-    ``order``: the visit order to use instead of the options' (region indices)."""
+    ``order``: the visit order to use instead of the options' (region indices). ``lanes``:
+    region index -> the back-and-forth lane direction to use (:mod:`gcs.planning.lanes`;
+    missing or None: the minimum width)."""
     opts = scenario.options
     l = scenario.lane_width
     starts = np.array([u.start for u in scenario.uavs], dtype=float)
@@ -76,7 +82,10 @@ def build_route(
             path = np.asarray(raw[len(paths)])
         else:
             args = (polys[idx], l, prev_centroid, prev_point, opts.spiral_finish)
-            path = np.asarray(pattern(*args) if ko is None else cover(pattern, *args, ko))
+            fn = pattern
+            if lanes and lanes.get(idx) is not None and opts.pattern == "boustrophedon":
+                fn = partial(_lanes_along, lanes=lanes[idx])
+            path = np.asarray(fn(*args) if ko is None else cover(fn, *args, ko))
         if simplify:
             path, _ = simplify_region_path(polys[idx], path, l)
             path = path if ko is None else ko.avoid(path)
@@ -104,6 +113,11 @@ def build_route(
     return order, paths, Route.from_points(dense, dense_labels, corner=origin >= 0)
 
 
+def _lanes_along(region, lane_width, prev_centroid, prev_point, spiral_finish, lanes):
+    """The back-and-forth pattern with its lanes along ``lanes`` (a hull edge)."""
+    return boustrophedon(region, lane_width, prev_point, lanes=lanes)
+
+
 def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     """Plan a mission. Raises PlanningError for options the planner does not know.
 
@@ -117,7 +131,12 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     opts: PlanOptions = scenario.options
     profile = vehicle if vehicle is not None else scenario.vehicle
     starts = np.array([u.start for u in scenario.uavs], dtype=float)
-    order, paths, route = build_route(scenario)
+    lanes = None
+    if profile is not None and profile.limited and opts.pattern == "boustrophedon":
+        # with an endurance the lanes run where the flight is fastest, turns counted
+        l = scenario.lane_width
+        lanes = {i: fastest_lanes(r.shape, l, profile) for i, r in enumerate(scenario.regions)}
+    order, paths, route = build_route(scenario, lanes=lanes)
     timing = sortie_timing(scenario, route, starts, profile, cut=False)
     assignment = get_assigner(opts.assigner)(route, starts)
     cut = profile is not None and not all(
@@ -127,11 +146,11 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         for s in timing.sorties(u, *sh)
     )
     if cut:
-        order, paths, route = build_route(scenario, simplify=True, raw=paths)
+        order, paths, route = build_route(scenario, simplify=True, raw=paths, lanes=lanes)
         timing = sortie_timing(scenario, route, starts, profile, cut=True)
         if opts.assigner == "exact":
             assignment = makespan_split(timing.cutter, timing.lower_bound)
-            swept = _sweep_route(scenario, starts, profile, order, timing, assignment)
+            swept = _sweep_route(scenario, starts, profile, order, timing, assignment, lanes)
             if swept is not None:
                 order, paths, route, timing, assignment = swept
         else:
@@ -256,7 +275,7 @@ def _makespan_split_if_better(scenario, route, starts, profile, timing, assignme
     return timing, assignment
 
 
-def _sweep_route(scenario, starts, profile, order, timing, assignment):
+def _sweep_route(scenario, starts, profile, order, timing, assignment, lanes=None):
     """(order, paths, route, timing, assignment) of the sweep visit order
     (:mod:`gcs.planning.sweep`) with the smallest makespan when it is below ``assignment``'s
     (the paper's order), else None."""
@@ -272,7 +291,7 @@ def _sweep_route(scenario, starts, profile, order, timing, assignment):
     for sectors, cand in sweep_orders(uav_centroid(starts), cents, areas):
         if cand == list(order):
             continue
-        order2, paths2, route2 = build_route(scenario, simplify=True, order=cand)
+        order2, paths2, route2 = build_route(scenario, simplify=True, order=cand, lanes=lanes)
         timing2 = sortie_timing(scenario, route2, starts, profile, cut=True)
         try:
             split2 = makespan_split(timing2.cutter, timing2.lower_bound)

@@ -70,12 +70,15 @@ def boustrophedon(
     prev_point,
     lane_end_inset: float = 0.0,
     patch: bool = True,
+    lanes=None,
 ) -> np.ndarray:
     """Waypoints (m, 2) covering ``region`` back and forth, entered nearest ``prev_point``;
     ``patch=False`` gives the lanes alone (the paper's comparator)."""
     l = float(lane_width)
     pts = ring_array(region)
-    width, u, base = min_width_direction(pts)
+    # lanes: (width, unit direction, point) of a hull edge to run the lanes along, as
+    # min_width_direction returns them (gcs.planning.lanes picks one by flight time)
+    width, u, base = min_width_direction(pts) if lanes is None else lanes
     normal = np.array([-u[1], u[0]])
     t_all = (pts - base) @ u
     span = (float(t_all.min()), float(t_all.max()))

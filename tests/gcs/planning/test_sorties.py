@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -147,8 +148,10 @@ def test_a_profile_that_does_not_bind_keeps_todays_plan(case):
 def test_an_endurance_that_does_not_bind_gets_the_makespan_split(case):
     """With an endurance the paper's one sortie each keeps to, the exact assigner still
     minimises the makespan (turns, the way back): never later than the paper's split, within
-    the limits, above the bound; BINPAT keeps the paper's split."""
+    the limits, above the bound; BINPAT keeps the paper's split. (Spiral: with an endurance
+    the back-and-forth lanes may change direction, gcs.planning.lanes, and so the route.)"""
     sc, _ = case
+    sc = replace(sc, options=replace(sc.options, pattern="spiral"))
     today = plan(sc)
     loose = VehicleProfile(endurance_min=600.0, max_items=100_000, speed=5.0)
     p = plan(sc, loose)
