@@ -125,8 +125,12 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     per UAV; where one of those breaks the profile's endurance or item capacity, the region
     paths are simplified, each UAV's share is cut into sorties within the limits and the
     ``exact`` assigner minimises the makespan (BINPAT + Nelder-Mead splits as without limits,
-    its shares cut after). So a profile that does not bind leaves the plan exactly as without
-    one; without a profile the sorties are timed at the default profile's speed."""
+    its shares cut after). With an endurance the objective is the makespan even where the
+    paper's one sortie each keeps to the limits: the back-and-forth lanes run where they fly
+    fastest (:mod:`gcs.planning.lanes`) and ``exact`` keeps the makespan split of the route
+    when it lands earlier. A profile without an endurance whose item capacity does not bind
+    leaves the plan exactly as without one (the paper's tables); without a profile the
+    sorties are timed at the default profile's speed."""
     t0 = time.perf_counter()
     opts: PlanOptions = scenario.options
     profile = vehicle if vehicle is not None else scenario.vehicle

@@ -1,5 +1,6 @@
 """Sorties: within the limits, timed consistently, makespan >= its lower bound; a profile
-that does not bind leaves today's plan unchanged."""
+without an endurance that does not bind leaves today's plan unchanged, an endurance that does
+not bind gets the makespan split."""
 
 from __future__ import annotations
 
