@@ -33,7 +33,7 @@ from gcs.planning.patterns import PATTERNS
 from gcs.planning.patterns.boustrophedon import boustrophedon
 from gcs.planning.route import Route, densify, polyline_length
 from gcs.planning.route_bound import route_makespan_bound
-from gcs.planning.simplify import simplify_region_path
+from gcs.planning.simplify import COVERAGE_FLOOR, simplify_region_path
 from gcs.planning.sorties import within_limits
 from gcs.planning.split_bound import split_makespan_bound
 from gcs.planning.sweep import sweep_orders
@@ -53,6 +53,7 @@ def build_route(
     raw: list[np.ndarray] | None = None,
     order: list[int] | None = None,
     lanes: dict | None = None,
+    keep: frozenset = frozenset(),
 ) -> tuple[list[int], list[np.ndarray], Route]:
     """Visit order (region indices), the coverage path of each region in that order, and the
     densified global route. ``simplify``: each region path loses the vertices that do not
@@ -61,7 +62,7 @@ def build_route(
     ``simplify`` returned for this scenario, reused instead of being computed again.
     ``order``: the visit order to use instead of the options' (region indices). ``lanes``:
     region index -> the back-and-forth lane direction to use (:mod:`gcs.planning.lanes`;
-    missing or None: the minimum width)."""
+    missing or None: the minimum width). ``keep``: region indices not simplified."""
     opts = scenario.options
     l = scenario.lane_width
     starts = np.array([u.start for u in scenario.uavs], dtype=float)
@@ -86,7 +87,7 @@ def build_route(
             if lanes and lanes.get(idx) is not None and opts.pattern == "boustrophedon":
                 fn = partial(_lanes_along, lanes=lanes[idx])
             path = np.asarray(fn(*args) if ko is None else cover(fn, *args, ko))
-        if simplify:
+        if simplify and idx not in keep:
             path, _ = simplify_region_path(polys[idx], path, l)
             path = path if ko is None else ko.avoid(path)
         paths.append(path)
@@ -150,7 +151,7 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         for s in timing.sorties(u, *sh)
     )
     if cut:
-        order, paths, route = build_route(scenario, simplify=True, raw=paths, lanes=lanes)
+        order, paths, route = _simplified_route(scenario, order, lanes, raw=paths)
         timing = sortie_timing(scenario, route, starts, profile, cut=True)
         if opts.assigner == "exact":
             assignment = makespan_split(timing.cutter, timing.lower_bound)
@@ -279,6 +280,22 @@ def _makespan_split_if_better(scenario, route, starts, profile, timing, assignme
     return timing, assignment
 
 
+def _simplified_route(scenario, order, lanes, raw=None):
+    """``build_route(simplify=True)`` in ``order``; a region whose coverage by the whole route
+    falls below the simplification floor (each path is checked alone, and the route joins it
+    to its neighbours: the ends' footprints change) keeps its path unsimplified."""
+    built = build_route(scenario, simplify=True, raw=raw, order=order, lanes=lanes)
+    polys = {i: r.shape for i, r in enumerate(scenario.regions)}
+    if scenario.keep_out:
+        zones = shapely.union_all([k.shape for k in scenario.keep_out])
+        polys = {i: p.difference(zones) for i, p in polys.items()}
+    cov = coverage_fractions(polys, [built[2].points], scenario.lane_width)
+    low = frozenset(i for i, c in cov.items() if c < COVERAGE_FLOOR)
+    if not low:
+        return built
+    return build_route(scenario, simplify=True, raw=raw, order=order, lanes=lanes, keep=low)
+
+
 def _sweep_route(scenario, starts, profile, order, timing, assignment, lanes=None):
     """(order, paths, route, timing, assignment) of the sweep visit order
     (:mod:`gcs.planning.sweep`) with the smallest makespan when it is below ``assignment``'s
@@ -295,7 +312,7 @@ def _sweep_route(scenario, starts, profile, order, timing, assignment, lanes=Non
     for sectors, cand in sweep_orders(uav_centroid(starts), cents, areas):
         if cand == list(order):
             continue
-        order2, paths2, route2 = build_route(scenario, simplify=True, order=cand, lanes=lanes)
+        order2, paths2, route2 = _simplified_route(scenario, cand, lanes)
         timing2 = sortie_timing(scenario, route2, starts, profile, cut=True)
         try:
             split2 = makespan_split(timing2.cutter, timing2.lower_bound)

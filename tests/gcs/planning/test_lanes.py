@@ -57,3 +57,16 @@ def test_only_with_an_endurance(kingsmill):
     assert limited.region_paths != paper.region_paths
     assert min(limited.coverage.values()) >= 0.995
     assert limited.makespan_s >= limited.makespan_lower_bound_s
+
+
+def test_a_region_the_joined_route_covers_too_little_keeps_its_path(kingsmill, monkeypatch):
+    """The simplified route is measured as a whole; a region below the floor there is built
+    again unsimplified (here every region: the floor set above 100 %)."""
+    import gcs.planning.planner as planner
+
+    order, raw, _ = planner.build_route(kingsmill)
+    _, simple, _ = planner._simplified_route(kingsmill, order, None, raw=raw)
+    assert sum(map(len, simple)) < sum(map(len, raw))  # simplification drops vertices
+    monkeypatch.setattr(planner, "COVERAGE_FLOOR", 1.01)
+    _, kept, _ = planner._simplified_route(kingsmill, order, None, raw=raw)
+    assert [p.tolist() for p in kept] == [p.tolist() for p in raw]
