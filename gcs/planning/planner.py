@@ -10,6 +10,7 @@ coverage.
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 import shapely
@@ -22,14 +23,17 @@ from gcs.planning.assign.exact import exact_split
 from gcs.planning.assign.makespan import makespan_split
 from gcs.planning.assign.registry import get_assigner
 from gcs.planning.bounds import lower_bound
+from gcs.planning.breakdown import makespan_breakdown
 from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import dedupe, uav_centroid
 from gcs.planning.keepout import KeepOut, cover, default_fence
+from gcs.planning.lanes import fastest_lanes
 from gcs.planning.order import visit_order
 from gcs.planning.patterns import PATTERNS
+from gcs.planning.patterns.boustrophedon import boustrophedon
 from gcs.planning.route import Route, densify, polyline_length
 from gcs.planning.route_bound import route_makespan_bound
-from gcs.planning.simplify import simplify_region_path
+from gcs.planning.simplify import COVERAGE_FLOOR, simplify_region_path
 from gcs.planning.sorties import within_limits
 from gcs.planning.split_bound import split_makespan_bound
 from gcs.planning.sweep import sweep_orders
@@ -48,13 +52,17 @@ def build_route(
     simplify: bool = False,
     raw: list[np.ndarray] | None = None,
     order: list[int] | None = None,
+    lanes: dict | None = None,
+    keep: frozenset = frozenset(),
 ) -> tuple[list[int], list[np.ndarray], Route]:
     """Visit order (region indices), the coverage path of each region in that order, and the
     densified global route. ``simplify``: each region path loses the vertices that do not
     change it beyond a tolerance (:mod:`gcs.planning.simplify`, coverage kept; its end points
     stay, so the next region's path starts as without it). ``raw``: the paths a call without
     ``simplify`` returned for this scenario, reused instead of being computed again.
-    ``order``: the visit order to use instead of the options' (region indices)."""
+    ``order``: the visit order to use instead of the options' (region indices). ``lanes``:
+    region index -> the back-and-forth lane direction to use (:mod:`gcs.planning.lanes`;
+    missing or None: the minimum width). ``keep``: region indices not simplified."""
     opts = scenario.options
     l = scenario.lane_width
     starts = np.array([u.start for u in scenario.uavs], dtype=float)
@@ -75,8 +83,11 @@ def build_route(
             path = np.asarray(raw[len(paths)])
         else:
             args = (polys[idx], l, prev_centroid, prev_point, opts.spiral_finish)
-            path = np.asarray(pattern(*args) if ko is None else cover(pattern, *args, ko))
-        if simplify:
+            fn = pattern
+            if lanes and lanes.get(idx) is not None and opts.pattern == "boustrophedon":
+                fn = partial(_lanes_along, lanes=lanes[idx])
+            path = np.asarray(fn(*args) if ko is None else cover(fn, *args, ko))
+        if simplify and idx not in keep:
             path, _ = simplify_region_path(polys[idx], path, l)
             path = path if ko is None else ko.avoid(path)
         paths.append(path)
@@ -103,6 +114,11 @@ def build_route(
     return order, paths, Route.from_points(dense, dense_labels, corner=origin >= 0)
 
 
+def _lanes_along(region, lane_width, prev_centroid, prev_point, spiral_finish, lanes):
+    """The back-and-forth pattern with its lanes along ``lanes`` (a hull edge)."""
+    return boustrophedon(region, lane_width, prev_point, lanes=lanes)
+
+
 def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     """Plan a mission. Raises PlanningError for options the planner does not know.
 
@@ -110,13 +126,22 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     per UAV; where one of those breaks the profile's endurance or item capacity, the region
     paths are simplified, each UAV's share is cut into sorties within the limits and the
     ``exact`` assigner minimises the makespan (BINPAT + Nelder-Mead splits as without limits,
-    its shares cut after). So a profile that does not bind leaves the plan exactly as without
-    one; without a profile the sorties are timed at the default profile's speed."""
+    its shares cut after). With an endurance the objective is the makespan even where the
+    paper's one sortie each keeps to the limits: the back-and-forth lanes run where they fly
+    fastest (:mod:`gcs.planning.lanes`) and ``exact`` keeps the makespan split of the route
+    when it lands earlier. A profile without an endurance whose item capacity does not bind
+    leaves the plan exactly as without one (the paper's tables); without a profile the
+    sorties are timed at the default profile's speed."""
     t0 = time.perf_counter()
     opts: PlanOptions = scenario.options
     profile = vehicle if vehicle is not None else scenario.vehicle
     starts = np.array([u.start for u in scenario.uavs], dtype=float)
-    order, paths, route = build_route(scenario)
+    lanes = None
+    if profile is not None and profile.limited and opts.pattern == "boustrophedon":
+        # with an endurance the lanes run where the flight is fastest, turns counted
+        l = scenario.lane_width
+        lanes = {i: fastest_lanes(r.shape, l, profile) for i, r in enumerate(scenario.regions)}
+    order, paths, route = build_route(scenario, lanes=lanes)
     timing = sortie_timing(scenario, route, starts, profile, cut=False)
     assignment = get_assigner(opts.assigner)(route, starts)
     cut = profile is not None and not all(
@@ -126,15 +151,19 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         for s in timing.sorties(u, *sh)
     )
     if cut:
-        order, paths, route = build_route(scenario, simplify=True, raw=paths)
+        order, paths, route = _simplified_route(scenario, order, lanes, raw=paths)
         timing = sortie_timing(scenario, route, starts, profile, cut=True)
         if opts.assigner == "exact":
             assignment = makespan_split(timing.cutter, timing.lower_bound)
-            swept = _sweep_route(scenario, starts, profile, order, timing, assignment)
+            swept = _sweep_route(scenario, starts, profile, order, timing, assignment, lanes)
             if swept is not None:
                 order, paths, route, timing, assignment = swept
         else:
             assignment = get_assigner(opts.assigner)(route, starts)
+    elif profile is not None and profile.limited and opts.assigner == "exact":
+        timing, assignment = _makespan_split_if_better(
+            scenario, route, starts, profile, timing, assignment
+        )
     costs = share_costs(route, starts, assignment.shares)
     ko = KeepOut.of(scenario)
     uavs = []
@@ -177,7 +206,7 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     bounds = lower_bound(free, starts, scenario.lane_width)
     # C*_split: the best contiguous split of this very route (exact for up to 14 UAVs; above,
     # a beam search whose value is an upper bound on it, flagged in info).
-    same = opts.assigner == "exact" and not cut
+    same = opts.assigner == "exact" and "cost" in assignment.info
     split = assignment if same else exact_split(route, starts)
     split_lb = float(split.info["cost"])
     info = {k: _jsonable(v) for k, v in assignment.info.items()}
@@ -193,6 +222,9 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
         makespan_bound=timing.bound,
         makespan_route_bound_s=route_makespan_bound(route, starts, timing.cutter.profile),
         clearance=opts.clearance,
+        makespan_breakdown=makespan_breakdown(
+            route, [u.sorties for u in uavs], timing.cutter.profile
+        ),
     )
     ids = [r.id for r in scenario.regions]
     makespan = max((u.sorties[-1].end_s for u in uavs if u.sorties), default=0.0)
@@ -228,7 +260,43 @@ def plan(scenario: Scenario, vehicle: VehicleProfile | None = None) -> Plan:
     )
 
 
-def _sweep_route(scenario, starts, profile, order, timing, assignment):
+def _makespan_split_if_better(scenario, route, starts, profile, timing, assignment):
+    """(timing, assignment): where the paper's split already keeps to the limits, the split of
+    the same route minimising the makespan (turns, the way back, climb and landing counted;
+    :func:`makespan_split`) when it lands earlier, else the paper's. Only for a profile with
+    an endurance: without limits the plan stays the paper's."""
+    today = max(
+        (timing.sorties(u, *sh)[-1].end_s for u, sh in enumerate(assignment.shares) if sh),
+        default=0.0,
+    )
+    timed = sortie_timing(scenario, route, starts, profile, cut=True)
+    try:
+        alt = makespan_split(timed.cutter, timed.lower_bound)
+    except PlanningError:
+        return timing, assignment
+    if alt.info["makespan"] < today - 1e-6:
+        alt.info["split"] = "makespan"
+        return timed, alt
+    return timing, assignment
+
+
+def _simplified_route(scenario, order, lanes, raw=None):
+    """``build_route(simplify=True)`` in ``order``; a region whose coverage by the whole route
+    falls below the simplification floor (each path is checked alone, and the route joins it
+    to its neighbours: the ends' footprints change) keeps its path unsimplified."""
+    built = build_route(scenario, simplify=True, raw=raw, order=order, lanes=lanes)
+    polys = {i: r.shape for i, r in enumerate(scenario.regions)}
+    if scenario.keep_out:
+        zones = shapely.union_all([k.shape for k in scenario.keep_out])
+        polys = {i: p.difference(zones) for i, p in polys.items()}
+    cov = coverage_fractions(polys, [built[2].points], scenario.lane_width)
+    low = frozenset(i for i, c in cov.items() if c < COVERAGE_FLOOR)
+    if not low:
+        return built
+    return build_route(scenario, simplify=True, raw=raw, order=order, lanes=lanes, keep=low)
+
+
+def _sweep_route(scenario, starts, profile, order, timing, assignment, lanes=None):
     """(order, paths, route, timing, assignment) of the sweep visit order
     (:mod:`gcs.planning.sweep`) with the smallest makespan when it is below ``assignment``'s
     (the paper's order), else None."""
@@ -244,7 +312,7 @@ def _sweep_route(scenario, starts, profile, order, timing, assignment):
     for sectors, cand in sweep_orders(uav_centroid(starts), cents, areas):
         if cand == list(order):
             continue
-        order2, paths2, route2 = build_route(scenario, simplify=True, order=cand)
+        order2, paths2, route2 = _simplified_route(scenario, cand, lanes)
         timing2 = sortie_timing(scenario, route2, starts, profile, cut=True)
         try:
             split2 = makespan_split(timing2.cutter, timing2.lower_bound)
