@@ -90,6 +90,7 @@ class ASMC:
         self.n, self.p, self.B, self.dt = n, params, backend, dt
         self.gains = g = gains or ASMCGains()  # construction gains; per vehicle: gains_of(j)
         self._per = [g] * n
+        self.version = 0  # bumped by set_gains (the compiled backend re-reads the gains)
         self._load()
         self._ixl, self._iyl = params.ix / params.l, params.iy / params.l
         for name, _ in self._XI:
@@ -130,6 +131,7 @@ class ASMC:
             if not (c.lam > 0 and c.phi > 0 and 0 <= c.xi0 <= c.xi_max):
                 raise ValueError(f"ASMC channel needs lam > 0, phi > 0, 0 <= xi0 <= xi_max: {c}")
         check_finite(gains)
+        self.version += 1
         if j is None:
             self._per = [gains]
             self.gains = gains

@@ -13,6 +13,8 @@ import numpy as np
 
 from .backend import SCALAR, VECTOR, wrap_pi
 from .battery import BatteryParams, BatteryState
+from .compiled import AVAILABLE as COMPILED
+from .compiled import CompiledGroup
 from .controller import CONTROLLER_NAMES, set_component
 from .group import VehicleGroup
 from .params import QuadParams
@@ -48,7 +50,10 @@ class Fleet:
         battery: :class:`BatteryParams`.
         gains: controller gains (:class:`ASMCGains` / :class:`PIDGains`), None for defaults.
         backend: "scalar" (one plain-float group per vehicle), "vector" (one numpy batch per
-            controller) or "auto" (scalar up to ``SCALAR_MAX`` vehicles).
+            controller), "compiled" (the ASMC vehicles in one group stepped by the C loop of
+            :mod:`.compiled`, bit for bit the scalar flight; PID vehicles as "auto" would) or
+            "auto" (compiled where the extension is built, else scalar up to ``SCALAR_MAX``
+            vehicles and vector beyond).
         wind_every: wind and battery update period in steps.
 
     Vehicles start landed at the origin with motors disabled; use :meth:`reset`.
@@ -78,9 +83,11 @@ class Fleet:
                 raise ValueError(f"unknown controller {c!r}; choose one of {CONTROLLER_NAMES}")
         winds = [resolve(w if w is not None else "none") for w in _per_vehicle(wind, n, "wind")]
         if backend == "auto":
-            backend = "scalar" if n <= SCALAR_MAX else "vector"
-        if backend not in ("scalar", "vector"):
-            raise ValueError("backend must be 'auto', 'scalar' or 'vector'")
+            backend = "compiled" if COMPILED else ("scalar" if n <= SCALAR_MAX else "vector")
+        if backend not in ("scalar", "vector", "compiled"):
+            raise ValueError("backend must be 'auto', 'scalar', 'vector' or 'compiled'")
+        if backend == "compiled" and not COMPILED:
+            raise ValueError("backend 'compiled': sim_vehicle.core._kernel is not built")
         self.backend = backend
         self.groups: list[VehicleGroup] = []
         self._loc: list[tuple[VehicleGroup, int | None]] = [None] * n  # type: ignore[list-item]
@@ -99,7 +106,27 @@ class Fleet:
                 wind_every,
             )
 
-        if backend == "scalar":
+        if backend == "compiled":
+            ids = [i for i in range(n) if ctrls[i] == "asmc"]
+            if ids:
+                g = CompiledGroup(
+                    ids, self.params, [winds[i] for i in ids], seed, self.dt, battery, gains,
+                    wind_every,
+                )  # fmt: skip
+                self.groups.append(g)
+                for j, i in enumerate(ids):
+                    self._loc[i] = (g, j)
+            rest = [i for i in range(n) if ctrls[i] != "asmc"]
+            for i in rest if len(rest) <= SCALAR_MAX else ():
+                g = group([i], ctrls[i], SCALAR)
+                self.groups.append(g)
+                self._loc[i] = (g, None)
+            if len(rest) > SCALAR_MAX:
+                g = group(rest, ctrls[rest[0]], VECTOR)
+                self.groups.append(g)
+                for j, i in enumerate(rest):
+                    self._loc[i] = (g, j)
+        elif backend == "scalar":
             for i in range(n):
                 g = group([i], ctrls[i], SCALAR)
                 self.groups.append(g)
@@ -144,8 +171,9 @@ class Fleet:
         Detaches a follower attached with :meth:`follow`.
         """
         g, j = self._loc[i]
-        g.attach(j, None)
-        g.put(g.ref, j, ref.components())
+        if g.followers:
+            g.attach(j, None)
+        g.set_reference(j, ref.components())
 
     def follow(self, i: int, follower) -> None:
         """Let vehicle ``i`` track ``follower.components_at(t)`` at every physics step.
@@ -241,7 +269,7 @@ class Fleet:
 
     def _state(self, i: int, lo: int, hi: int) -> tuple[float, ...]:
         g, j = self._loc[i]
-        return g.get(g.s[lo:hi], j)
+        return g.state_of(j, lo, hi)
 
     def position(self, i: int) -> tuple[float, float, float]:
         """ENU position (m)."""

@@ -55,6 +55,14 @@ class VehicleGroup:
             return tuple(float(v) for v in comps)
         return tuple(float(v[j]) for v in comps)
 
+    def state_of(self, j, lo: int, hi: int) -> tuple[float, ...]:
+        """State components ``lo:hi`` of vehicle j."""
+        return self.get(self.s[lo:hi], j)
+
+    def set_reference(self, j, values) -> None:
+        """The 11 reference components of vehicle j."""
+        self.put(self.ref, j, values)
+
     def put(self, comps, j, values) -> None:
         for k, v in enumerate(values):
             if j is None:
