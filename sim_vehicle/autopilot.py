@@ -108,6 +108,19 @@ class Autopilot(MissionFlow, Failsafes, Health):
     def airborne(self) -> bool:
         return self.armed and (not self.on_ground or any(a.flying for a, _ in self.queue[:1]))
 
+    @property
+    def parked(self) -> bool:
+        """Disarmed at rest on the ground with nothing to do: a guidance tick would only hold
+        it where it stands (the runner then ticks it less often, see runner.PARK_EVERY)."""
+        return (
+            not self.armed
+            and self.on_ground
+            and not self.queue
+            and not self.events
+            and self.gps_lost_at is None
+            and not self.do_hooks
+        )
+
     def cruise_speed(self) -> float:
         return self.run.speed or self.setting("wp_speed", 5.0)
 

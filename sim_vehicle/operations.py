@@ -115,6 +115,16 @@ class VehicleOps:
         fresh, self._fresh = self._fresh, False
         return fresh
 
+    def idle(self) -> bool:
+        """Nothing to time on this vehicle now: disarmed, no swap countdown (not flown since
+        the last swap), no fault waiting for its time, no fresh battery to read."""
+        return (
+            not self.ap.armed
+            and not self._fresh
+            and (self.swap_after is None or not self._flown)
+            and not (self.pending and self.first_armed is not None)
+        )
+
     def home_distance(self) -> float:
         p, h = self.ap.pos, self.ap.home
         return math.hypot(p[0] - h[0], p[1] - h[1])
@@ -134,6 +144,7 @@ class VehicleOps:
         """Apply `fault` now."""
         ap, kind = self.ap, fault.kind
         log.info("vehicle %d: fault %s at sim t=%.1f s", self.link.sysid, fault, self.fleet.t)
+        self.link.parked = False  # its next guidance tick sees the fault
         self.applied.append((self.fleet.t, fault))
         if kind == "link_loss":
             self.link.silent = True

@@ -38,6 +38,13 @@ SLICE_TALKING = 0.003
 TALKING_S = 0.5  # wall s after the last mission message
 LOG_EVERY = 10  # guidance ticks between trajectory log rows (10 Hz sim)
 BATTERY_EVERY = 10  # guidance ticks between battery readings (10 Hz sim, as a power monitor)
+# A parked vehicle (disarmed, at rest on the ground, nothing queued, no swap or fault to time,
+# no camera) gets its full guidance tick only every PARK_EVERY ticks (2 Hz sim: its battery
+# reading, pre-arm state and failsafes refresh then), on the trajectory log's ticks, and
+# whenever a message reached it: in between its autopilot would only hold it where it stands
+# and its physics are a fixed point (sim_vehicle/core/_kernel.c), so 50 idle vehicles cost
+# almost nothing. Its clock still advances every tick.
+PARK_EVERY = 50
 
 
 @dataclass
@@ -68,13 +75,21 @@ class SimConfig:
     swap_after: float | None = None  # automatic battery swap, sim s after disarming at home
     faults: list = field(default_factory=list)  # [(sysid, operations.Fault, s after arming)]
     control_port: int | None = None  # loopback control interface (0: a free port)
+    # flight core backend ("auto": the compiled loop where built) and the parking of idle
+    # vehicles: bench/bench_sim_fleet.py runs the Python backends without parking beside them
+    backend: str = "auto"
+    park: bool = True
 
 
 class Simulation:
     def __init__(self, cfg: SimConfig) -> None:
         self.cfg = cfg
         persona = PERSONAS[cfg.autopilot]
-        self.fleet = Fleet(n=cfg.count, controller=cfg.controller, wind=cfg.wind, seed=cfg.seed)
+        self.fleet = Fleet(
+            n=cfg.count, controller=cfg.controller, wind=cfg.wind, seed=cfg.seed,
+            backend=cfg.backend,
+        )  # fmt: skip
+        self._park_every = PARK_EVERY if cfg.park else 1
         wall = time.monotonic()
         self.links: list[VehicleLink] = []
         for i in range(cfg.count):
@@ -197,8 +212,14 @@ class Simulation:
         f = self.fleet
         write_log = self.log is not None and self._ticks % LOG_EVERY == 0
         battery = self._ticks % BATTERY_EVERY == 0
+        full = write_log or self._ticks % self._park_every == 0
+        t = f.t
         for i, lk in enumerate(self.links):
-            fresh = self.ops[i].tick()  # swaps and faults due now
+            if lk.parked and not full:
+                lk.ap.t = t  # its clock (telemetry time stamps, commands) stays current
+                continue
+            ops = self.ops[i]
+            fresh = ops.tick()  # swaps and faults due now
             b = f.battery(i) if battery or fresh else None
             s = VehicleState(f.t, f.position(i), f.velocity(i), f.attitude(i), f.on_ground(i), b)
             try:
@@ -212,6 +233,7 @@ class Simulation:
                 continue
             f.set_reference(i, ref)
             f.set_motors_enabled(i, motors)
+            lk.parked = not motors and lk.camera is None and lk.ap.parked and ops.idle()
             if write_log:
                 self.log.write(i, s, ref, f.wind_velocity(i), lk.ap)
         f.step(GUIDANCE_STEPS)

@@ -85,6 +85,7 @@ class VehicleLink:
         self.signer: Signer | None = None
         self.signing_dropped = 0  # frames for us refused by the signing check
         self.silent = False  # a link_loss fault: nothing goes out, nothing is heard
+        self.parked = False  # runner: ticked less often until a message reaches it
 
     def set_signing(self, key: bytes | None, timestamp: int = 0) -> None:
         """Enforce signing with ``key`` (None: off) on what comes in and what goes out."""
@@ -171,6 +172,7 @@ class VehicleLink:
             return
         if not self.accepts(msg):
             return
+        self.parked = False  # whatever it asks, the next guidance tick sees it
         self._wall = wall
         t = msg.get_type()
         out: list = []

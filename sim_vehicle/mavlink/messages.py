@@ -48,7 +48,7 @@ PARAM_ENCODING = {
 
 
 def _ms(v) -> int:
-    return int(v.state.t * 1000.0) & 0xFFFFFFFF
+    return int(v.ap.t * 1000.0) & 0xFFFFFFFF
 
 
 def _estimate(v):
@@ -126,18 +126,18 @@ def gps_raw_int(v):
     (GPS_FIX_TYPE_NO_GPS), no position, no satellites."""
     if v.ap.gps_lost_at is not None:
         return M.MAVLink_gps_raw_int_message(
-            int(v.state.t * 1e6), M.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, 0xFFFF, 0xFFFF, 0, 0xFFFF, 0
+            int(v.ap.t * 1e6), M.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, 0xFFFF, 0xFFFF, 0, 0xFFFF, 0
         )
     pos, vel, eph, epv = v.state.pos, v.state.vel, 0.8, 1.2
     if v.gps is not None:
-        pos, vel = v.gps.position(pos, v.state.t), v.gps.velocity(vel)
+        pos, vel = v.gps.position(pos, v.ap.t), v.gps.velocity(vel)
         eph, epv = v.gps.eph, v.gps.epv
     lat, lon, alt = v.frame.to_global(*pos)
     vx, vy, _ = vel
     gs = math.hypot(vx, vy)
     cog = round(math.degrees(math.atan2(vx, vy)) % 360.0 * 100) % 36000 if gs > 0.2 else 0xFFFF
     return M.MAVLink_gps_raw_int_message(
-        int(v.state.t * 1e6), M.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7), round(lon * 1e7),
+        int(v.ap.t * 1e6), M.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7), round(lon * 1e7),
         round(alt * 1000), round(eph * 100), round(epv * 100), round(gs * 100), cog, 14,
     )  # fmt: skip
 
@@ -181,7 +181,7 @@ def home_position(v):
     lat, lon, alt = v.frame.to_global(*h)
     return M.MAVLink_home_position_message(
         round(lat * 1e7), round(lon * 1e7), round(alt * 1000), 0.0, 0.0, 0.0,
-        [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(v.state.t * 1e6),
+        [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(v.ap.t * 1e6),
     )  # fmt: skip
 
 
