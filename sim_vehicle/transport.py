@@ -77,6 +77,7 @@ class Endpoint:
         self._heard: dict = {}  # UDP peer -> last time it sent (monotonic s)
         self._fixed = None  # udpout's configured destination
         self.rx_messages = 0
+        self._by_sysid: dict | None = None  # system id -> link (built on first use)
 
     async def start(self) -> None:
         loop = asyncio.get_running_loop()
@@ -114,14 +115,33 @@ class Endpoint:
 
     # ------------------------------------------------------------------ receive
     def deliver(self, msgs: list) -> None:
+        """Offer each message to its target vehicle (to every vehicle if it targets none), and
+        send what they answer at once: a mission transfer is one request and one answer per
+        item, and waiting for the runner's next flush (up to a tick, 10 ms or more on a loaded
+        machine) made a 700-item upload take 20 s."""
         wall = time.monotonic()
+        by_id = self._by_sysid
+        if by_id is None:
+            ids = [getattr(lk, "sysid", None) for lk in self.links]
+            unique = None not in ids and len(set(ids)) == len(ids)
+            by_id = self._by_sysid = dict(zip(ids, self.links, strict=True)) if unique else {}
+        answered = False
         for m in msgs:
             self.rx_messages += 1
-            for link in self.links:
+            target = getattr(m, "target_system", 0)
+            if target and by_id:
+                link = by_id.get(target)
+                links = (link,) if link is not None else ()
+            else:
+                links = self.links
+            for link in links:
                 try:
                     link.handle(m, wall)
                 except Exception:  # one odd message must never stop the simulator
                     continue
+                answered = answered or bool(getattr(link, "out", None))
+        if answered:
+            self.flush()
 
     def on_datagram(self, data: bytes, addr) -> None:
         now = time.monotonic()

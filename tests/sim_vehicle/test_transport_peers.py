@@ -65,3 +65,38 @@ def test_garbage_senders_are_not_learned_and_the_table_is_capped():
             ep.close()
 
     asyncio.run(asyncio.wait_for(main(), 30))
+
+
+def test_targeted_messages_reach_their_vehicle_and_answers_leave_at_once():
+    """A MISSION_COUNT for vehicle 2 reaches only vehicle 2's link, and its MISSION_REQUEST
+    goes out from the receive callback itself, without waiting for the runner's flush (the
+    round trip per item of a mission upload)."""
+    from sim_vehicle.geo import LocalFrame
+    from sim_vehicle.mavlink.link import VehicleLink
+    from sim_vehicle.personas import PERSONAS
+
+    async def main():
+        frame = LocalFrame(40.0, -3.0, 600.0)
+        links = [VehicleLink(k, PERSONAS["ardupilot"], frame, (0.0, 0.0, 0.0)) for k in (1, 2)]
+        ep = Endpoint(Url("udpin", "127.0.0.1", 0), links)
+        await ep.start()
+        port = ep._udp.get_extra_info("sockname")[1]
+        gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        gcs.bind(("127.0.0.1", 0))
+        gcs.settimeout(2.0)
+        try:
+            m = mav.MAVLink(None, 255, 190)
+            count = mav.MAVLink_mission_count_message(2, 1, 3, 0)
+            gcs.sendto(count.pack(m), ("127.0.0.1", port))
+            loop = asyncio.get_running_loop()
+            data = await loop.run_in_executor(None, gcs.recv, 2048)  # no ep.flush() here
+            got = mav.MAVLink(None).parse_buffer(data)
+            assert [(g.get_type(), g.get_srcSystem(), g.seq) for g in got] == [
+                ("MISSION_REQUEST_INT", 2, 0)
+            ]
+            assert links[1].mission.upload is not None and links[0].mission.upload is None
+        finally:
+            gcs.close()
+            ep.close()
+
+    asyncio.run(main())
