@@ -225,9 +225,13 @@ def fly_one(
 ) -> dict[str, Any]:  # fmt: skip
     """One scenario end to end; its figures (``times``: the fault times, from the fault-free
     run's plan, so that every scenario has the same)."""
+    from gcs.api.schemas import VehicleBody
     from gcs.mission.items import plan_frame
     from gcs.planning.types import Plan
 
+    # only the API's names: the planner's profile also has fields the API does not take
+    # (``accel``, answered 422 "Extra inputs are not permitted"), left at their defaults
+    vehicle = {k: v for k, v in vehicle.items() if k in VehicleBody.model_fields}
     d = out / scenario
     (d / "traj").mkdir(parents=True, exist_ok=True)
     link = _free(socket.SOCK_DGRAM)
