@@ -27,6 +27,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sim_vehicle.core import Fleet, TrajectoryFollower
+from sim_vehicle.core.compiled import AVAILABLE as COMPILED
 
 
 def _fleet(n, controller, wind, backend, mission):
@@ -84,10 +85,14 @@ def many_vehicles(seconds: float):
     plan = [("scalar", True, (1, 4, 8, 16))]
     plan += [("vector", False, (1, 10, 50, 100, 200, 500, 1000, 2000, 5000))]
     plan += [("vector", True, (1, 10, 50, 100, 200, 500, 1000))]  # ~0.9 MB per follower
+    if COMPILED:  # the C loop (references set by the caller, as the emulator's runner does)
+        plan += [("compiled", False, (1, 3, 10, 50, 100, 500, 1000, 5000))]
     for backend, mission, sizes in plan:
         for n in sizes:
             if backend == "scalar":
                 steps = max(200, int(seconds / 0.002 / n))
+            elif backend == "compiled":
+                steps = max(500, int(seconds / 0.002 / max(1, n // 50)))
             else:
                 steps = max(100, int(seconds / 0.002 / 20))
             w, c = time_per_step(n, "asmc", "strong", backend, mission, steps, repeats=2)
@@ -156,6 +161,8 @@ def main(argv=None):
         "vector_hold": max_at_1x(many, "vector", False),
         "vector_mission": max_at_1x(many, "vector", True),
     }
+    if COMPILED:
+        n1x["compiled_hold"] = max_at_1x(many, "compiled", False)
 
     def fmt(key):
         n, extra = n1x[key]
@@ -166,6 +173,8 @@ def main(argv=None):
         f"by the caller, {fmt('vector_mission')} with followers pulled every step; scalar "
         f"loop {fmt('scalar_mission')}"
     )
+    if COMPILED:
+        print(f"compiled loop (sim_vehicle/core/_kernel.c): {fmt('compiled_hold')} at 1x")
     print(f"load average during the run: {os.getloadavg()}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
