@@ -187,7 +187,7 @@ class Autopilot(MissionFlow, Failsafes, Health):
         if not flying:
             self.ref_pos, self.ref_vel, acc = (s.pos[0], s.pos[1], 0.0), (0.0, 0.0, 0.0), acc
             self.yaw.reset(s.att[2])
-            self._idle_disarm()
+            self._idle_disarm(wall)
         else:
             self._idle_since = None
             if not self.camera_attached:
@@ -256,7 +256,7 @@ class Autopilot(MissionFlow, Failsafes, Health):
             return R.MAV_RESULT_DENIED
         self.armed = True
         self.failsafes.discard("gcs")
-        self._idle_since = self.t
+        self._idle_since = None  # the next tick starts the auto-disarm delay (wall s)
         self.text(6, "Arming motors")
         internal = self.internal_mode
         if internal == "auto":

@@ -140,14 +140,19 @@ class Failsafes:
         }
         self.set_mode(self.persona.custom_mode(internal, prefer=prefer.get(internal)), checks=False)
 
-    def _idle_disarm(self) -> None:
+    def _idle_disarm(self, wall: float) -> None:
+        """Auto-disarm after DISARM_DELAY (COM_DISARM_PRFLT) s armed on the ground without
+        taking off. Wall seconds, as the other timers that wait on an operator or a ground
+        station (FS_GCS_TIMEOUT): at --speedup 60 a sim-time delay of 10 s left a GCS 0.17 s
+        between arming and switching to AUTO; on a loaded machine it missed it, the vehicle
+        disarmed and the sortie never started. At 1x nothing changes."""
         if not self.armed or not self.on_ground:
             self._idle_since = None
             return
         if self._idle_since is None:
-            self._idle_since = self.t
+            self._idle_since = wall
         delay = self.setting("disarm_delay", 10.0)
-        if delay > 0 and self.t - self._idle_since >= delay:
+        if delay > 0 and wall - self._idle_since >= delay:
             self.disarm(force=True, reason="auto disarm on the ground")
 
     def _camera(self, dt: float) -> None:
