@@ -20,9 +20,12 @@ and the fleet falls back to the Python backends.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .backend import VECTOR
+from .backend import VECTOR, _clip
+from .battery import ocv_scalar
 from .group import VehicleGroup
 
 try:  # built by setuptools from _kernel.c (pyproject.toml: optional extension)
@@ -31,6 +34,7 @@ except ImportError:  # pragma: no cover - depends on the install
     _kernel = None
 
 AVAILABLE = _kernel is not None
+SCALAR_BATTERY_MAX = 8  # vehicles up to which the battery updates in plain floats
 CTRL_STATE = ("xi_x", "xi_y", "xi_z", "xi_p", "xi_t", "xi_s", "fp", "fdp", "ft", "fdt")
 
 
@@ -83,6 +87,25 @@ class CompiledGroup(VehicleGroup):
     def set_reference(self, j, values) -> None:
         self.REF[:, j] = values
 
+    def _battery_scalar(self, shaft: list[float], dt: float) -> None:
+        """Battery.update for a few vehicles, one at a time in plain floats: the scalar
+        backend's arithmetic (ocv_scalar), and for 3 vehicles at 60x a third of the cost of
+        the numpy form, whose per-call overhead made it the emulator's largest single cost."""
+        b = self.battery
+        p = b.p
+        r, cells, eff, avi = p.r_internal, p.cells, p.efficiency, p.avionics_w
+        cur, volt, cons = [], [], []
+        for c, cap, sp in zip(b.consumed_mah.tolist(), b.capacity.tolist(), shaft, strict=True):
+            e = ocv_scalar(_clip(1.0 - c / cap, 0.0, 1.0)) * cells
+            pe = sp / eff + avi
+            disc = max(e * e - 4.0 * r * pe, 0.0)
+            i = (e - math.sqrt(disc)) / (2.0 * r)
+            cur.append(i)
+            volt.append(e - i * r)
+            cons.append(c + i * dt / 3.6)
+        # new arrays, as Battery.update makes (its initial current and charge share one)
+        b.current, b.voltage, b.consumed_mah = np.array(cur), np.array(volt), np.array(cons)
+
     def _gains(self) -> np.ndarray:
         ctrl = self.ctrl
         if ctrl.version != self._gains_seen:
@@ -111,7 +134,11 @@ class CompiledGroup(VehicleGroup):
             if k == every:
                 wx, wy, wz = self.wind.update(steps * h, S[2], S[3], S[4], S[5])
                 WV[0], WV[1], WV[2] = wx, wy, wz
-                self.battery.update(self.c.d * PACC / k, k * h)
+                shaft = self.c.d * PACC / k
+                if n <= SCALAR_BATTERY_MAX:
+                    self._battery_scalar(shaft.tolist(), k * h)
+                else:
+                    self.battery.update(shaft, k * h)
                 PACC[:] = 0.0
                 k = 0
         self.k, self.steps = k, steps

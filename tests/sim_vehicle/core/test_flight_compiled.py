@@ -48,8 +48,7 @@ def test_compiled_flies_bit_for_bit_as_scalar(wind, follow):
         assert a.rotor_speeds(i) == b.rotor_speeds(i)
         assert a.on_ground(i) == b.on_ground(i)
         assert a.wind_velocity(i) == pytest.approx(b.wind_velocity(i), abs=1e-12)
-        ba, bb = a.battery(i), b.battery(i)
-        assert ba.consumed_mah == pytest.approx(bb.consumed_mah, rel=1e-12)
+        assert a.battery(i) == b.battery(i)  # up to 8 vehicles: the scalar arithmetic
     assert a.on_ground(0) and a.on_ground(2) and not a.on_ground(1)
     assert b.gains(1).xy.lam == 3.5 and b.gains(0).xy.lam == 3.0
 
