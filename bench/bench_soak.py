@@ -184,13 +184,15 @@ def _advance(c: httpx.Client, svc: Service, sh: Shared, mid: int, verb: str, wan
     sh.ack(mid, "uploading" if verb == "upload" else "flying")
     end = time.monotonic() + timeout
     while not sh.stop.is_set() and time.monotonic() < end:
-        st = c.get(f"{svc.base}/api/missions/{mid}").json()["status"]
+        m = c.get(f"{svc.base}/api/missions/{mid}").json()
+        st = m["status"]
         if st == want:
             sh.ack(mid, want)
             return True
         if st in ("failed", "aborted"):
             with sh.lock:
                 sh.failed += 1
+                sh.refused[(f"{verb} ended {st}", 0, str(m.get("error"))[:90])] += 1
             return False
         time.sleep(0.5)
     return False
