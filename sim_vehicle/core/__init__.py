@@ -35,8 +35,10 @@ API::
     tf.done(fleet.t)              # past the last stamp and the reference settled at the end
     tf = TrajectoryFollower.goto(fleet.position(i), target, speed=5.0, t0=fleet.t)  # go to point
 
-Vehicles do not interact, so a Fleet runs each vehicle as a plain-float "scalar" group when
-there are few (fastest for one vehicle) and as one numpy batch ("vector") for many.
+Vehicles do not interact. Where the C extension is built (``_kernel.c``, see :mod:`.compiled`)
+a Fleet steps all its ASMC vehicles in one compiled loop, bit for bit the Python flight;
+otherwise it runs each vehicle as a plain-float "scalar" group when there are few (fastest for
+one vehicle) and as one numpy batch ("vector") for many.
 The pure single step is :func:`sim_vehicle.core.dynamics.step` (batch) /
 :func:`~sim_vehicle.core.dynamics.step_one`.
 """
