@@ -108,6 +108,19 @@ class Autopilot(MissionFlow, Failsafes, Health):
     def airborne(self) -> bool:
         return self.armed and (not self.on_ground or any(a.flying for a, _ in self.queue[:1]))
 
+    @property
+    def parked(self) -> bool:
+        """Disarmed at rest on the ground with nothing to do: a guidance tick would only hold
+        it where it stands (the runner then ticks it less often, see runner.PARK_EVERY)."""
+        return (
+            not self.armed
+            and self.on_ground
+            and not self.queue
+            and not self.events
+            and self.gps_lost_at is None
+            and not self.do_hooks
+        )
+
     def cruise_speed(self) -> float:
         return self.run.speed or self.setting("wp_speed", 5.0)
 
@@ -174,7 +187,7 @@ class Autopilot(MissionFlow, Failsafes, Health):
         if not flying:
             self.ref_pos, self.ref_vel, acc = (s.pos[0], s.pos[1], 0.0), (0.0, 0.0, 0.0), acc
             self.yaw.reset(s.att[2])
-            self._idle_disarm()
+            self._idle_disarm(wall)
         else:
             self._idle_since = None
             if not self.camera_attached:
@@ -243,7 +256,7 @@ class Autopilot(MissionFlow, Failsafes, Health):
             return R.MAV_RESULT_DENIED
         self.armed = True
         self.failsafes.discard("gcs")
-        self._idle_since = self.t
+        self._idle_since = None  # the next tick starts the auto-disarm delay (wall s)
         self.text(6, "Arming motors")
         internal = self.internal_mode
         if internal == "auto":
