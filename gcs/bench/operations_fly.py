@@ -229,8 +229,8 @@ def fly_one(
     from gcs.mission.items import plan_frame
     from gcs.planning.types import Plan
 
-    # only the API's names: the planner's profile also has fields the API does not take
-    # (``accel``, answered 422 "Extra inputs are not permitted"), left at their defaults
+    # only the API's names (VehicleBody): a planner profile field the API does not take would
+    # be answered 422 "Extra inputs are not permitted"; such a field keeps its default
     vehicle = {k: v for k, v in vehicle.items() if k in VehicleBody.model_fields}
     d = out / scenario
     (d / "traj").mkdir(parents=True, exist_ok=True)
