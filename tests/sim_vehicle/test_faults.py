@@ -171,6 +171,10 @@ def test_control_interface_faults_one_vehicle_of_a_fleet_at_a_mission_progress(s
     assert rec.text("Crash: Disarming", sysid=2) is not None
     one = ctl.vehicle(1)
     assert one["armed"] and one["mode"] == "AUTO" and not one["crashed"] and not one["faults"]
+    # well away from home first (how far it got by now depends on the machine's load), so that
+    # landing where it is and returning home are told apart
+    away = ctl.wait(1, lambda v: v["home_distance_m"] > 40, timeout=90)
+    assert away is not None and away["armed"]
     r = ctl.fault(1, "battery:5")
     assert r["vehicle"]["battery"]["remaining_pct"] == pytest.approx(5, abs=0.5)
     assert rec.text("Battery critical: LAND", sysid=1) is not None
