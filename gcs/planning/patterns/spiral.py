@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon
+from shapely.geometry import Polygon
 
-from gcs.planning.coverage import coverage_fractions, footprint
+from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import (
     EPS,
     area_centroid,
@@ -31,12 +31,11 @@ from gcs.planning.geometry import (
     drop_collinear,
     is_convex,
     line_intersection,
-    polygon_pieces,
     principal_segment,
     ring_array,
-    spine,
 )
 from gcs.planning.items import turn_count
+from gcs.planning.patterns.offsets import spiral_offsets
 from gcs.planning.patterns.outline import outer_outline
 from gcs.planning.patterns.patching import patch_gaps
 
@@ -229,164 +228,3 @@ def spiral_convex(
         target = Polygon(pts) if patch_region is None else patch_region
         return patch_gaps(dedupe(np.asarray(path)), target, l)
     return dedupe(np.asarray(path))
-
-
-def _residual(
-    ring_poly: Polygon, inner: list[Polygon], l: float, outer: bool = False
-) -> list[Polygon]:
-    """What lies deeper than the footprint of ring ``ring_poly`` but out of reach of the rings
-    ``inner`` nested in it (where inner edges vanished, arms that end, the centre): pieces big
-    enough to matter (l^2/4, thicker than l/5: the rounded joins of offset rings leave slivers
-    at every corner that are not worth a detour). ``outer``: ``ring_poly`` is the region
-    itself (no ring flown on its boundary), so everything out of reach counts."""
-    deep = ring_poly if outer else ring_poly.buffer(-l / 2, join_style="mitre")
-    if deep.is_empty:
-        return []
-    if inner:
-        reach = shapely.union_all(inner).buffer(l / 2, join_style="mitre", mitre_limit=10.0)
-        deep = deep.difference(reach)
-    return [g for g in polygon_pieces(deep, 0.25 * l * l) if not g.buffer(-0.1 * l).is_empty]
-
-
-def _axis_from(core, here, l: float) -> list[np.ndarray]:
-    """Fly what is left of the centre (thinner than a lane: inradius < l/2), nearest piece first:
-    its long axis when that covers the piece, else a loop around it (for bent or forked cores,
-    where a single chord would miss the arms)."""
-    out: list[np.ndarray] = []
-    pieces = [g for g in getattr(core, "geoms", [core]) if g.area >= 1e-3 * l * l]
-    while pieces:
-        piece = min(pieces, key=lambda g: g.exterior.distance(Point(here)))
-        pieces.remove(piece)
-        route = None
-        for seg in (spine(piece, l), principal_segment(piece)):
-            if seg is not None and piece.difference(footprint([seg], l)).area <= 2e-3 * piece.area:
-                if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
-                    seg = seg[::-1]
-                route = list(seg)
-                break
-        if route is None:
-            route = list(_loop_from(ring_array(piece), here)[0])
-        out.extend(route)
-        here = route[-1]
-    return out
-
-
-def _loop_from(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
-    """The closed CCW ring re-started at the point nearest ``here``; returns (points, length)."""
-    a, b = ring, np.roll(ring, -1, axis=0)
-    ab = b - a
-    den = np.maximum((ab * ab).sum(axis=1), EPS)
-    t = np.clip(((here - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    proj = a + t[:, None] * ab
-    k = int(np.argmin(np.linalg.norm(proj - here, axis=1)))
-    entry = proj[k]
-    loop = np.vstack([entry, ring[k + 1 :], ring[: k + 1], entry])
-    loop = dedupe(loop)
-    return loop, float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
-
-
-def _truncate(poly_line: np.ndarray, keep: float) -> np.ndarray:
-    """The first ``keep`` metres of a polyline."""
-    seg = np.linalg.norm(np.diff(poly_line, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if keep >= cum[-1]:
-        return poly_line
-    k = int(np.searchsorted(cum, keep, side="right"))
-    t = (keep - cum[k - 1]) / max(seg[k - 1], EPS)
-    end = poly_line[k - 1] + t * (poly_line[k] - poly_line[k - 1])
-    return np.vstack([poly_line[:k], end])
-
-
-def spiral_offsets(
-    region: Polygon,
-    lane_width: float,
-    here: np.ndarray,
-    finish: str,
-    patch_region=None,
-    join: str = "round",
-    ring_tol: float = 0.02,
-) -> np.ndarray:
-    """Spiral of inward offsets for any simple polygon, starting nearest ``here``;
-    ``patch_region`` (default ``region``): what the ``core`` finish patches the gaps of;
-    ``join``: the offsets' joins at reflex corners (``mitre``: one corner where ``round``
-    puts an arc; the images of two straight legs still reach the corner's edges); ``ring_tol``:
-    each ring's Douglas-Peucker tolerance, in lane widths."""
-    l = float(lane_width)
-    min_area = 1e-4 * l * l
-    simplify = ring_tol * l
-    levels: list[list[Polygon]] = []
-    d = 0.5 * l
-    while True:
-        shrunk = region.buffer(-d, quad_segs=4, join_style=join)
-        pieces = [p.simplify(simplify) for p in polygon_pieces(shrunk, min_area)]
-        pieces = [p for p in pieces if p.geom_type == "Polygon" and not p.is_empty]
-        if not pieces:
-            break
-        levels.append(pieces)
-        d += l
-    if not levels:  # thinner than a lane
-        seg = principal_segment(region)
-        if seg is None:
-            return np.asarray([here])
-        return seg if np.linalg.norm(seg[0] - here) <= np.linalg.norm(seg[-1] - here) else seg[::-1]
-
-    children: list[list[list[int]]] = []
-    for lv in range(len(levels)):
-        kids: list[list[int]] = [[] for _ in levels[lv]]
-        if lv + 1 < len(levels):
-            for ci, child in enumerate(levels[lv + 1]):
-                probe = child.representative_point()
-                parent = min(range(len(levels[lv])), key=lambda pi: levels[lv][pi].distance(probe))
-                kids[parent].append(ci)
-        children.append(kids)
-
-    path: list[np.ndarray] = []
-    pos = np.asarray(here, float)
-
-    def fly(lv: int, idx: int) -> None:
-        nonlocal pos
-        piece = levels[lv][idx]
-        loop, length = _loop_from(ring_array(piece), pos)
-        kids = list(children[lv][idx])
-        if kids:
-            # Leave the last lane width of the loop: the step-in to the inner ring covers it.
-            loop = _truncate(loop, max(length - l, 0.5 * length))
-        path.extend(loop)
-        pos = loop[-1]
-        # What lies deeper than this ring's footprint but out of reach of the inner rings (arms
-        # that end at this depth, the centre): flown as cores.
-        cores = []
-        if finish == "core":
-            cores = _residual(piece, [levels[lv + 1][ci] for ci in kids], l)
-        while cores:  # this ring's cores first: they lie next to it
-            nc = min(cores, key=lambda g: g.exterior.distance(Point(pos)))
-            cores.remove(nc)
-            axis = _axis_from(nc, pos, l)
-            path.extend(axis)
-            if axis:
-                pos = axis[-1]
-        while kids:
-            nk = min(kids, key=lambda ci: levels[lv + 1][ci].exterior.distance(Point(pos)))
-            kids.remove(nk)
-            fly(lv + 1, nk)
-
-    # Parts thinner than a lane (tails, necks) lie out of reach of the outermost ring.
-    thin = [] if finish == "none" else _residual(region, levels[0], l, outer=True)
-    roots: list = list(range(len(levels[0]))) + thin
-    while roots:
-        here_pt = Point(pos)
-        r = min(
-            roots,
-            key=lambda x: (levels[0][x] if isinstance(x, int) else x).exterior.distance(here_pt),
-        )
-        roots.remove(r)
-        if isinstance(r, int):
-            fly(0, r)
-        else:
-            axis = _axis_from(r, pos, l)
-            path.extend(axis)
-            if axis:
-                pos = axis[-1]
-    out = dedupe(np.asarray(path))
-    target = region if patch_region is None else patch_region
-    return patch_gaps(out, target, l) if finish == "core" else out
