@@ -24,6 +24,7 @@ from gcs.planning.geometry import (
     ring_array,
     spine,
 )
+from gcs.planning.patterns.boustrophedon import boustrophedon
 from gcs.planning.patterns.patching import patch_gaps
 
 
@@ -65,6 +66,15 @@ def _axis_from(core, here, l: float) -> list[np.ndarray]:
         out.extend(route)
         here = route[-1]
     return out
+
+
+def _loop_at_vertex(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
+    """The closed CCW ring re-started at its vertex nearest ``here``; returns (points, length).
+    Entered at a corner, as Algorithm 2's step-in (the corner of the ring inside lies on the
+    line from where the outer ring stopped to its next corner: no extra vertex, no extra turn)."""
+    k = int(np.argmin(np.linalg.norm(ring - here, axis=1)))
+    loop = dedupe(np.vstack([ring[k:], ring[:k], ring[k : k + 1]]))
+    return loop, float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
 
 
 def _loop_from(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
@@ -134,14 +144,19 @@ def spiral_offsets(
     join: str = "round",
     ring_tol: float = 0.02,
     levels: Levels | None = None,
+    lanes_bias: float | None = None,
 ) -> np.ndarray:
     """Spiral of inward offsets for any simple polygon, starting nearest ``here``;
     ``patch_region`` (default ``region``): what the ``core`` finish patches the gaps of;
     ``join``: the offsets' joins at reflex corners (``mitre``: one corner where ``round``
     puts an arc; the images of two straight legs still reach the corner's edges); ``ring_tol``:
     each ring's Douglas-Peucker tolerance, in lane widths; ``levels``: the rings to fly
-    instead of :func:`offset_levels` (``join`` and ``ring_tol`` are then unused)."""
+    instead of :func:`offset_levels` (``join`` and ``ring_tol`` are then unused), entered at
+    their corners; ``lanes_bias``: with ``levels``, the insides that cost fewer items back and
+    forth than by rings, the rings favoured by this factor, are flown back and forth
+    (:func:`gcs.planning.patterns.rings.lanes_cores`)."""
     l = float(lane_width)
+    given = levels is not None
     if levels is None:
         levels = offset_levels(region, l, join, ring_tol)
     rings, children = levels
@@ -150,7 +165,12 @@ def spiral_offsets(
         if seg is None:
             return np.asarray([here])
         return seg if np.linalg.norm(seg[0] - here) <= np.linalg.norm(seg[-1] - here) else seg[::-1]
-    return fly_levels(region, rings, children, l, here, finish, patch_region)
+    lanes_at: frozenset = frozenset()
+    if given and lanes_bias is not None:
+        from gcs.planning.patterns.rings import lanes_cores  # rings imports this module
+
+        lanes_at = lanes_cores(rings, children, l, lanes_bias)
+    return fly_levels(region, rings, children, l, here, finish, patch_region, lanes_at, given)
 
 
 def fly_levels(
@@ -161,18 +181,33 @@ def fly_levels(
     here: np.ndarray,
     finish: str,
     patch_region=None,
+    lanes_at: frozenset = frozenset(),
+    at_vertex: bool = False,
 ) -> np.ndarray:
     """The path flying the ring tree ``levels`` / ``children`` of ``region`` from ``here``:
     each ring from the point nearest where the path stands, less its last lane width when
-    rings lie inside it (the step-in covers it), its cores, then its children nearest first."""
+    rings lie inside it (the step-in covers it), its cores, then its children nearest first.
+    ``lanes_at``: the pieces (level, index) whose inside is flown back and forth (lanes over
+    the piece's offset at ``l/2``, from the lane end nearest the ring's end) instead of by the
+    rings inside them. ``at_vertex``: each ring entered at its corner nearest where the path
+    stands (Algorithm 2's step-in), not at the nearest point of an edge (an extra vertex and
+    two extra turns per ring)."""
     path: list[np.ndarray] = []
     pos = np.asarray(here, float)
 
     def fly(lv: int, idx: int) -> None:
         nonlocal pos
         piece = levels[lv][idx]
-        loop, length = _loop_from(ring_array(piece), pos)
+        loop, length = (_loop_at_vertex if at_vertex else _loop_from)(ring_array(piece), pos)
         kids = list(children[lv][idx])
+        if (lv, idx) in lanes_at:
+            path.extend(loop)
+            core = piece.buffer(-0.5 * l, join_style="mitre")
+            for part in polygon_pieces(core, 1e-3 * l * l):
+                lanes = boustrophedon(part, l, path[-1], patch=False)
+                path.extend(lanes)
+            pos = path[-1]
+            return
         if kids:
             # Leave the last lane width of the loop: the step-in to the inner ring covers it.
             loop = _truncate(loop, max(length - l, 0.5 * length))

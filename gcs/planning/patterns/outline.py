@@ -51,15 +51,17 @@ def outer_outline(
     lane_width: float,
     pocket_fraction: float = POCKET_FRACTION,
     bulge_fraction: float = BULGE_FRACTION,
+    min_gain: int = MIN_GAIN,
 ) -> Polygon:
     """The region's outline with staircase runs replaced by chords (see module docstring); the
-    region itself when nothing is gained or the result is not a valid polygon containing the
-    region up to the bulge. Holes are not handled (the region is returned)."""
+    region itself when fewer than ``min_gain`` vertices are saved or the result is not a valid
+    polygon containing the region up to the bulge. Holes are not handled (the region is
+    returned)."""
     if region.interiors:
         return region
     pts = drop_collinear(ring_array(region))
     n = len(pts)
-    if n < 5:
+    if n < 3 + min_gain:
         return region
     l = float(lane_width)
     pocket, bulge = pocket_fraction * l, bulge_fraction * l
@@ -78,7 +80,7 @@ def outer_outline(
         keep.append(j)
         i = j
     out = pts[np.asarray(keep[:-1]) % n]
-    if len(out) < 3 or len(out) > n - MIN_GAIN:
+    if len(out) < 3 or len(out) > n - min_gain:
         return region
     poly = Polygon(out)
     if not poly.is_valid:

@@ -37,6 +37,9 @@ def _gap_route(piece: Polygon, here: np.ndarray, l: float, region: Polygon) -> n
     return np.vstack([ring[k:-1], ring[: k + 1]])
 
 
+ROUNDS = 3  # a gap too wide for one loop around it is measured again and flown again
+
+
 def patch_gaps(
     path: np.ndarray,
     region: Polygon,
@@ -44,7 +47,20 @@ def patch_gaps(
     target: float = 0.998,
     max_patches: int = 200,
 ) -> np.ndarray:
-    """``path`` with excursions over the gaps it leaves in ``region``."""
+    """``path`` with excursions over the gaps it leaves in ``region``; what a round of
+    excursions still misses (the middle of a gap wider than a lane) gets the next round."""
+    path = np.asarray(path, dtype=float)
+    for _ in range(ROUNDS):
+        out = _patch_round(path, region, lane_width, target, max_patches)
+        if len(out) == len(path):
+            return out
+        path = out
+    return path
+
+
+def _patch_round(
+    path: np.ndarray, region: Polygon, lane_width: float, target: float, max_patches: int
+) -> np.ndarray:
     l = float(lane_width)
     path = np.asarray(path, dtype=float)
     if len(path) < 2 or region.area <= 0:

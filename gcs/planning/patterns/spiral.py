@@ -38,6 +38,9 @@ from gcs.planning.items import turn_count
 from gcs.planning.patterns.offsets import spiral_offsets
 from gcs.planning.patterns.outline import outer_outline
 from gcs.planning.patterns.patching import patch_gaps
+from gcs.planning.patterns.rings import chorded_levels
+from gcs.planning.turns import penalised_time
+from gcs.planning.vehicle import VehicleProfile
 
 
 def spiral(
@@ -52,41 +55,73 @@ def spiral(
 
     A non-convex region is flown around its :func:`outer_outline` (staircases of OSM traces
     replaced by chords; Algorithm 2 itself when that outline is convex), its rings with mitre
-    or round joins, simplified to 0.02 or 0.15 lane widths (:data:`RING_VARIANTS`): the variant
-    with the fewest items (waypoints and turns) that is at most 3 % longer, stays in the region
-    and covers it as well as the plain offsets (round joins, 0.02) within 0.05 points; the plain
-    offsets otherwise."""
+    or round joins, simplified to 0.02 or 0.15 lane widths (:data:`RING_VARIANTS`), or around
+    the outlines whose chords span pockets up to :data:`POCKET_DEPTHS` lanes deep, in chorded
+    rings (:mod:`gcs.planning.patterns.rings`: each ring an offset of the one flown before,
+    entered at a corner, back and forth inside where that costs fewer items): the variant with
+    the fewest items (waypoints and turns) that takes at most 12 % longer to fly (turns
+    included), keeps its waypoints in the region (or its outline) and covers the region as
+    well as the plain offsets (round joins, 0.02) within 0.05 points; the plain offsets
+    otherwise."""
     c0, here = np.asarray(prev_centroid, float), np.asarray(prev_point, float)
+    l = float(lane_width)
     pts = drop_collinear(ring_array(region))
     if is_convex(pts):
-        return spiral_convex(pts, lane_width, c0, finish)
-    plain = spiral_offsets(region, lane_width, here, finish)
-    outline = outer_outline(region, lane_width)
+        return spiral_convex(pts, l, c0, finish)
+    plain = spiral_offsets(region, l, here, finish)
+    outline = outer_outline(region, l)
     opts = drop_collinear(ring_array(outline))
-    cands = []
+    cands = []  # (path, where its waypoints must lie)
     if outline is not region and is_convex(opts):
-        cands.append(spiral_convex(opts, lane_width, c0, finish, patch_region=region))
+        cands.append((spiral_convex(opts, l, c0, finish, patch_region=region), region))
     else:
         for join, tol in RING_VARIANTS:
             if outline is region and (join, tol) == ("round", 0.02):
                 continue  # that is ``plain``
-            cands.append(
-                spiral_offsets(outline, lane_width, here, finish, region, join, ring_tol=tol)
-            )
-    need = coverage_fractions({"r": region}, [plain], lane_width)["r"] - 5e-4
-    ok = [c for c in cands if _acceptable(region, c, plain, need, lane_width)]
+            path = spiral_offsets(outline, l, here, finish, region, join, ring_tol=tol)
+            cands.append((path, region))
+    for depth in POCKET_DEPTHS:
+        cands.extend(_chorded_spirals(region, l, c0, here, finish, depth))
+    need = coverage_fractions({"r": region}, [plain], l)["r"] - 5e-4
+    ok = [c for c, within in cands if _acceptable(region, c, plain, need, l, within)]
     return min(ok, key=_weight) if ok else plain
+
+
+def _chorded_spirals(region, l: float, c0, here, finish: str, depth: float) -> list:
+    """The spirals of the outline whose chords span pockets up to ``depth`` lanes deep
+    (flown over: they lie outside the region, inside its hull): Algorithm 2 where that outline
+    is convex, and chorded rings with back-and-forth insides where those are cheaper."""
+    shell = outer_outline(region, l, depth, SHELL_BULGE, min_gain=1)
+    if shell is region and depth > POCKET_DEPTHS[0]:
+        return []  # the same as the shallower outline's
+    out = []
+    within = shell.union(region)  # patches fly the slivers the chords cut off
+    spts = drop_collinear(ring_array(shell))
+    if is_convex(spts):
+        out.append((spiral_convex(spts, l, c0, finish, patch_region=region), within))
+    levels = chorded_levels(shell, l)
+    path = spiral_offsets(shell, l, here, finish, region, levels=levels, lanes_bias=LANES_BIAS)
+    return [*out, (path, within)]
 
 
 # (join, ring tolerance in lane widths) of the offset rings tried on non-convex regions
 RING_VARIANTS = (("round", 0.02), ("mitre", 0.02), ("round", 0.15), ("mitre", 0.15))
 
 
-MAX_LONGER = 0.03  # a variant may fly at most this fraction more than the plain offsets
+MAX_LONGER = 0.12  # a variant may take at most this fraction more time than the plain offsets
+# Pocket depths (lane widths) of the outlines whose chorded rings are tried: 0.5 keeps ring 1
+# in the region; deeper pockets are flown over (waste: their area / l of path) to save the
+# waypoints and turns of OSM staircases on every ring (issue 11: waypoint economy).
+POCKET_DEPTHS = (0.5, 1.5, 3.0)
+SHELL_BULGE = 0.02  # lane widths an outline's chord may cut into the region (a gap that wide)
+LANES_BIAS = 1.2  # rings are kept unless back-and-forth insides cost 1/1.2 of their items
 
 
-def _length(path: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+def _time(path: np.ndarray) -> float:
+    """Seconds to fly ``path`` at the default vehicle's cruise and acceleration, turns
+    included (:func:`gcs.planning.turns.penalised_time`): fewer turns buy some length."""
+    v = VehicleProfile()
+    return penalised_time(path, v.speed, v.accel)
 
 
 def _weight(path: np.ndarray) -> int:
@@ -95,15 +130,17 @@ def _weight(path: np.ndarray) -> int:
 
 
 def _acceptable(
-    region: Polygon, cand: np.ndarray, plain: np.ndarray, need: float, l: float
+    region: Polygon, cand: np.ndarray, plain: np.ndarray, need: float, l: float, within=None
 ) -> bool:
-    """``cand`` costs fewer items than ``plain``, is at most 3 % longer, stays in the region
-    and covers >= ``need`` of it (``plain``'s coverage less 0.05 points)."""
+    """``cand`` costs fewer items than ``plain``, takes at most 12 % longer to fly, has its
+    waypoints in ``within`` (default the region) and covers >= ``need`` of the region (``plain``'s
+    coverage less 0.05 points)."""
     if _weight(cand) >= _weight(plain):
         return False
-    if _length(cand) > (1.0 + MAX_LONGER) * _length(plain):  # items are not worth flight time
+    if _time(cand) > (1.0 + MAX_LONGER) * _time(plain):  # items are not worth flight time
         return False
-    grown = region.buffer(1e-6 * max(1.0, region.length))
+    within = region if within is None else within
+    grown = within.buffer(max(1e-6 * within.length, 1e-3 * l))  # patches run along edges
     if not shapely.contains_xy(grown, cand[:, 0], cand[:, 1]).all():
         return False
     return coverage_fractions({"r": region}, [cand], l)["r"] >= need

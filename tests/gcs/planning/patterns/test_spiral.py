@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point, Polygon
 
 from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import area_centroid, ring_array
-from gcs.planning.patterns.spiral import spiral, spiral_convex
+from gcs.planning.patterns.spiral import POCKET_DEPTHS, spiral, spiral_convex
 from tests.gcs.planning.strategies import convex_polygons, nonconvex_polygons
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -93,9 +93,12 @@ def test_core_finish_covers_convex_regions(poly, l):
 @SETTINGS
 @given(nonconvex_polygons(), st.floats(3.0, 6.0))
 def test_nonconvex_regions_are_covered_from_inside(poly, l):
+    """Waypoints lie in the region, or over the pockets the chorded outlines span: within the
+    region's hull and at most the deepest pocket (POCKET_DEPTHS, lanes) from the region."""
     path = spiral(poly, l, FAR, FAR, "core")
-    grown = poly.buffer(1e-6 * poly.length)
-    assert all(grown.contains(Point(p)) for p in path)
+    hull = poly.convex_hull.buffer(1e-3 * l)
+    near = poly.buffer(POCKET_DEPTHS[-1] * l)
+    assert all(hull.contains(Point(p)) and near.contains(Point(p)) for p in path)
     assert _cov(poly, path, l) >= 0.98
     # not wasteful: on these small shapes (a few rings) at most 60 % above the area bound
     assert LineString(path).length <= 1.6 * poly.area / l + 6 * l
