@@ -8,9 +8,9 @@ tolerance of a fraction of the lane removes them; the path moves by at most the 
 
 The simplified path of each region is accepted only if the coverage it measures
 (:func:`gcs.planning.coverage.coverage_fractions`, the square image footprint) stays >= the
-floor (99.5 % by default) or, where the original path already covered less, does not lose more
-than ``slack`` (0.05 percentage points) against it; otherwise the tolerance is halved, down to
-nothing (the original path).
+floor (99.5 % by default, plus :data:`JOIN_MARGIN`) or, where the original path already
+covered less, does not lose more than ``slack`` (0.05 percentage points) against it;
+otherwise the tolerance is halved, down to nothing (the original path).
 """
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ from gcs.planning.geometry import dedupe
 
 DEFAULT_TOL_FRACTION = 0.1  # of the lane width
 COVERAGE_FLOOR = 0.995
+# Coverage is measured here on the region's path alone; in the plan that path is joined to
+# transit legs and cut at share and sortie boundaries (square ends, corners lost), which moved
+# the bundled plants' figures by up to 0.05 points: the simplification keeps this much more.
+JOIN_MARGIN = 0.001
 SLACK = 0.0005
 MIN_TOL = 1e-3  # m: below this simplification is not worth a coverage check
 MAX_EXCURSIONS = 60  # detours per region path tried for removal
@@ -44,7 +48,7 @@ def simplify_region_path(
     path,
     lane_width: float,
     tol_fraction: float = DEFAULT_TOL_FRACTION,
-    floor: float = COVERAGE_FLOOR,
+    floor: float = COVERAGE_FLOOR + JOIN_MARGIN,
     slack: float = SLACK,
 ) -> tuple[np.ndarray, dict]:
     """The coverage path of ``region`` with as few vertices as the coverage allows.
@@ -56,7 +60,9 @@ def simplify_region_path(
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
     regions = {"r": region}
     before = coverage_fractions(regions, [pts], lane_width)["r"]
-    need = min(floor, before - slack)
+    # a path at or above the floor stays there (a second simplification must not take it
+    # below: the planner simplifies paths the spiral already did); one below loses <= slack
+    need = floor if before >= floor else before - slack
     tol = tol_fraction * lane_width
     info = {"vertices_before": len(pts), "coverage_before": before}
     pts, now, info["excursions_dropped"] = drop_excursions(region, pts, lane_width, need, before)

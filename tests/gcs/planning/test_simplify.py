@@ -8,7 +8,12 @@ from hypothesis import strategies as st
 
 from gcs.planning.coverage import coverage_fractions
 from gcs.planning.patterns import PATTERNS
-from gcs.planning.simplify import simplify_path, simplify_region_path
+from gcs.planning.simplify import (
+    COVERAGE_FLOOR,
+    JOIN_MARGIN,
+    simplify_path,
+    simplify_region_path,
+)
 from tests.gcs.planning.strategies import convex_polygons, l_shapes
 
 
@@ -55,3 +60,19 @@ def test_a_detour_the_coverage_can_spare_goes_one_it_needs_stays():
     assert info["excursions_dropped"] == 0
     assert info["coverage_after"] >= 0.995
     assert [20, 15] in out.tolist()
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(convex_polygons(), l_shapes()), st.floats(3.0, 10.0))
+def test_simplifying_twice_stays_above_the_floor(poly, lane):
+    """The spiral simplifies its paths and the planner simplifies them again for sorties: a
+    path at or above the floor (plus the join margin) is never taken below it."""
+    start = np.asarray(poly.bounds[:2]) - 10.0
+    path = np.asarray(PATTERNS["spiral"](poly, lane, start, start, "core"))
+    once, info = simplify_region_path(poly, path, lane)
+    _, again = simplify_region_path(poly, once, lane)
+    floor = COVERAGE_FLOOR + JOIN_MARGIN
+    if info["coverage_before"] >= floor:
+        assert info["coverage_after"] >= floor - 1e-9
+        assert again["coverage_after"] >= floor - 1e-9
+    assert again["coverage_after"] >= min(floor, again["coverage_before"] - 0.0005) - 1e-9
