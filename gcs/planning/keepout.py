@@ -34,6 +34,7 @@ from shapely.ops import split, unary_union
 
 from gcs.errors import PlanningError
 from gcs.planning.geometry import dedupe, polygon_pieces
+from gcs.planning.patterns import inside_only
 
 DEFAULT_CLEARANCE = 2.0  # m a UAV keeps from a keep-out zone and from the fence
 FENCE_MARGIN = 25.0  # m around the plant's hull (regions and starts): the default fence
@@ -275,7 +276,8 @@ def cover(
     while pieces:
         k = min(range(len(pieces)), key=lambda i: pieces[i].distance(Point(here)))
         piece = pieces.pop(k)
-        path = np.asarray(pattern(piece, lane_width, centroid, here, finish), dtype=float)
+        with inside_only():  # what lies outside a piece may be a zone: no pockets flown over
+            path = np.asarray(pattern(piece, lane_width, centroid, here, finish), dtype=float)
         if len(path) == 0:
             continue
         if out:

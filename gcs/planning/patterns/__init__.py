@@ -7,7 +7,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import contextvars
+from collections.abc import Callable, Iterator
 
 import numpy as np
 from shapely.geometry import Polygon
@@ -16,6 +18,20 @@ from gcs.planning.patterns.boustrophedon import boustrophedon
 from gcs.planning.patterns.spiral import spiral
 
 Pattern = Callable[[Polygon, float, np.ndarray, np.ndarray, str], np.ndarray]
+
+# True while the region handed to a pattern is a piece of a region less keep-out zones: what
+# lies outside it may be a zone, so the spiral flies no pockets outside it (see spiral.py).
+STAY_INSIDE = contextvars.ContextVar("stay_inside", default=False)
+
+
+@contextlib.contextmanager
+def inside_only() -> Iterator[None]:
+    """Within this block the patterns keep every leg inside the region they are given."""
+    token = STAY_INSIDE.set(True)
+    try:
+        yield
+    finally:
+        STAY_INSIDE.reset(token)
 
 
 def _spiral(region, lane_width, prev_centroid, prev_point, spiral_finish):

@@ -39,6 +39,7 @@ from gcs.planning.patterns.offsets import spiral_offsets
 from gcs.planning.patterns.outline import outer_outline
 from gcs.planning.patterns.patching import patch_gaps
 from gcs.planning.patterns.rings import chorded_levels
+from gcs.planning.simplify import COVERAGE_FLOOR, JOIN_MARGIN, SLACK, simplify_region_path
 from gcs.planning.turns import penalised_time
 from gcs.planning.vehicle import VehicleProfile
 
@@ -55,14 +56,15 @@ def spiral(
 
     A non-convex region is flown around its :func:`outer_outline` (staircases of OSM traces
     replaced by chords; Algorithm 2 itself when that outline is convex), its rings with mitre
-    or round joins, simplified to 0.02 or 0.15 lane widths (:data:`RING_VARIANTS`), or around
+    or round joins, simplified to 0.02 lane widths (:data:`RING_VARIANTS`), or around
     the outlines whose chords span pockets up to :data:`POCKET_DEPTHS` lanes deep, in chorded
     rings (:mod:`gcs.planning.patterns.rings`: each ring an offset of the one flown before,
     entered at a corner, back and forth inside where that costs fewer items): the variant with
     the fewest items (waypoints and turns) that takes at most 12 % longer to fly (turns
     included), keeps its waypoints in the region (or its outline) and covers the region as
-    well as the plain offsets (round joins, 0.02) within 0.05 points; the plain offsets
-    otherwise."""
+    well as the plain offsets (round joins, 0.02) within 0.05 points (and >= 99.65 % where
+    those reach it); the plain offsets otherwise; then simplified
+    (:func:`gcs.planning.simplify.simplify_region_path`: >= 99.5 % kept)."""
     c0, here = np.asarray(prev_centroid, float), np.asarray(prev_point, float)
     l = float(lane_width)
     pts = drop_collinear(ring_array(region))
@@ -80,11 +82,19 @@ def spiral(
                 continue  # that is ``plain``
             path = spiral_offsets(outline, l, here, finish, region, join, ring_tol=tol)
             cands.append((path, region))
-    for depth in POCKET_DEPTHS:
+    from gcs.planning.patterns import STAY_INSIDE  # the package imports this module
+
+    for depth in POCKET_DEPTHS[:1] if STAY_INSIDE.get() else POCKET_DEPTHS:
         cands.extend(_chorded_spirals(region, l, c0, here, finish, depth))
-    need = coverage_fractions({"r": region}, [plain], l)["r"] - 5e-4
+    have = coverage_fractions({"r": region}, [plain], l)["r"]
+    # as well as plain within 0.05 points, and never so low that simplifying may take the
+    # region below the floor (simplify keeps >= the floor from a path >= floor + slack)
+    need = max(have - SLACK, min(have, COVERAGE_FLOOR + JOIN_MARGIN + SLACK))
     ok = [c for c, within in cands if _acceptable(region, c, plain, need, l, within)]
-    return min(ok, key=_weight) if ok else plain
+    best = min(ok, key=_weight) if ok else plain
+    # Waypoint economy for plans whose limits do not bind (the planner simplifies the others):
+    # the vertices the coverage can spare go here already.
+    return simplify_region_path(region, best, l)[0]
 
 
 def _chorded_spirals(region, l: float, c0, here, finish: str, depth: float) -> list:
@@ -105,12 +115,15 @@ def _chorded_spirals(region, l: float, c0, here, finish: str, depth: float) -> l
 
 
 # (join, ring tolerance in lane widths) of the offset rings tried on non-convex regions
-RING_VARIANTS = (("round", 0.02), ("mitre", 0.02), ("round", 0.15), ("mitre", 0.15))
+# (the 0.15 variants went: the chorded rings win where they did, and each variant costs a
+# spiral and a coverage measure per region)
+RING_VARIANTS = (("round", 0.02), ("mitre", 0.02))
 
 
 MAX_LONGER = 0.12  # a variant may take at most this fraction more time than the plain offsets
 # Pocket depths (lane widths) of the outlines whose chorded rings are tried: 0.5 keeps ring 1
-# in the region; deeper pockets are flown over (waste: their area / l of path) to save the
+# in the region (the only one tried for pieces left by keep-out zones); deeper pockets are
+# flown over (waste: their area / l of path) to save the
 # waypoints and turns of OSM staircases on every ring (issue 11: waypoint economy).
 POCKET_DEPTHS = (0.5, 1.5, 3.0)
 SHELL_BULGE = 0.02  # lane widths an outline's chord may cut into the region (a gap that wide)

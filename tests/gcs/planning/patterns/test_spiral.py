@@ -90,6 +90,7 @@ def test_core_finish_covers_convex_regions(poly, l):
     assert _cov(poly, faithful, l) <= _cov(poly, path, l) + 1e-9
 
 
+@pytest.mark.slow  # ~10-20 s: each region tries the chorded outlines too
 @SETTINGS
 @given(nonconvex_polygons(), st.floats(3.0, 6.0))
 def test_nonconvex_regions_are_covered_from_inside(poly, l):
