@@ -54,7 +54,9 @@ def test_triggers_only_on_coverage_legs_of_a_real_plan(planned, flavour):
     cam = plan.camera
     hook = trigger_hook(plan, flavours=flavour)
     missions = plan_missions(plan, flavour, camera=hook)
-    polys = [r.shape.buffer(0.05) for r in sc.regions]  # independent of the region paths
+    # independent of the region paths; the hull: the spiral flies over the pockets its chorded
+    # outlines span (gcs.planning.patterns.spiral.POCKET_DEPTHS), camera on
+    polys = [r.shape.convex_hull.buffer(0.05) for r in sc.regions]
     n_cover = n_transit = 0
     for m in missions:
         before, legs, end = trigger_state_per_leg(m)
@@ -92,7 +94,9 @@ def test_triggers_only_on_coverage_legs_of_a_real_plan(planned, flavour):
 def test_polygons_and_region_paths_agree(planned):
     sc, plan = planned
     by_path = trigger_hook(plan)
-    by_poly = trigger_hook(plan, regions={r.id: r.polygon for r in sc.regions})
+    # the hulls: the spiral's coverage legs also cross the pockets its chorded outlines span
+    hulls = {r.id: list(r.shape.convex_hull.exterior.coords)[:-1] for r in sc.regions}
+    by_poly = trigger_hook(plan, regions=hulls)
     for u in plan.uavs:
         pts = u.waypoints
         assert list(coverage_legs(pts, by_path.areas)) == list(coverage_legs(pts, by_poly.areas))
