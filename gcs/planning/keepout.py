@@ -276,7 +276,7 @@ def cover(
     while pieces:
         k = min(range(len(pieces)), key=lambda i: pieces[i].distance(Point(here)))
         piece = pieces.pop(k)
-        with inside_only():  # what lies outside a piece may be a zone: no pockets flown over
+        with inside_only():  # what lies outside a piece may be a zone: the spiral as before
             path = np.asarray(pattern(piece, lane_width, centroid, here, finish), dtype=float)
         if len(path) == 0:
             continue

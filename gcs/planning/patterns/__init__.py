@@ -20,13 +20,14 @@ from gcs.planning.patterns.spiral import spiral
 Pattern = Callable[[Polygon, float, np.ndarray, np.ndarray, str], np.ndarray]
 
 # True while the region handed to a pattern is a piece of a region less keep-out zones: what
-# lies outside it may be a zone, so the spiral flies no pockets outside it (see spiral.py).
+# lies outside it may be a zone, so the spiral tries no chorded outlines there (spiral.py).
 STAY_INSIDE = contextvars.ContextVar("stay_inside", default=False)
 
 
 @contextlib.contextmanager
 def inside_only() -> Iterator[None]:
-    """Within this block the patterns keep every leg inside the region they are given."""
+    """Within this block the patterns cover the region they are given as before the chorded
+    outlines (no legs over pockets outside it, no simplification inside the pattern)."""
     token = STAY_INSIDE.set(True)
     try:
         yield

@@ -84,7 +84,10 @@ def spiral(
             cands.append((path, region))
     from gcs.planning.patterns import STAY_INSIDE  # the package imports this module
 
-    for depth in POCKET_DEPTHS[:1] if STAY_INSIDE.get() else POCKET_DEPTHS:
+    # Pieces left by keep-out zones get the spiral as before: what lies outside them may be a
+    # zone (and with chorded rings there the exported and uploaded camera items disagreed:
+    # tests/gcs/mission/test_export_upload.py, not understood yet)
+    for depth in () if STAY_INSIDE.get() else POCKET_DEPTHS:
         cands.extend(_chorded_spirals(region, l, c0, here, finish, depth))
     have = coverage_fractions({"r": region}, [plain], l)["r"]
     # as well as plain within 0.05 points, and never so low that simplifying may take the
@@ -94,6 +97,8 @@ def spiral(
     best = min(ok, key=_weight) if ok else plain
     # Waypoint economy for plans whose limits do not bind (the planner simplifies the others):
     # the vertices the coverage can spare go here already.
+    if STAY_INSIDE.get():  # keep-out pieces: as before
+        return best
     return simplify_region_path(region, best, l)[0]
 
 
@@ -122,8 +127,7 @@ RING_VARIANTS = (("round", 0.02), ("mitre", 0.02))
 
 MAX_LONGER = 0.12  # a variant may take at most this fraction more time than the plain offsets
 # Pocket depths (lane widths) of the outlines whose chorded rings are tried: 0.5 keeps ring 1
-# in the region (the only one tried for pieces left by keep-out zones); deeper pockets are
-# flown over (waste: their area / l of path) to save the
+# in the region; deeper pockets are flown over (waste: their area / l of path) to save the
 # waypoints and turns of OSM staircases on every ring (issue 11: waypoint economy).
 POCKET_DEPTHS = (0.5, 1.5, 3.0)
 SHELL_BULGE = 0.02  # lane widths an outline's chord may cut into the region (a gap that wide)
