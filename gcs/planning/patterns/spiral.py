@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon
+from shapely.geometry import Polygon
 
-from gcs.planning.coverage import coverage_fractions, footprint
+from gcs.planning.coverage import coverage_fractions
 from gcs.planning.geometry import (
     EPS,
     area_centroid,
@@ -31,14 +31,17 @@ from gcs.planning.geometry import (
     drop_collinear,
     is_convex,
     line_intersection,
-    polygon_pieces,
     principal_segment,
     ring_array,
-    spine,
 )
 from gcs.planning.items import turn_count
+from gcs.planning.patterns.offsets import spiral_offsets
 from gcs.planning.patterns.outline import outer_outline
 from gcs.planning.patterns.patching import patch_gaps
+from gcs.planning.patterns.rings import chorded_levels
+from gcs.planning.simplify import COVERAGE_FLOOR, JOIN_MARGIN, SLACK, simplify_region_path
+from gcs.planning.turns import penalised_time
+from gcs.planning.vehicle import VehicleProfile
 
 
 def spiral(
@@ -53,41 +56,89 @@ def spiral(
 
     A non-convex region is flown around its :func:`outer_outline` (staircases of OSM traces
     replaced by chords; Algorithm 2 itself when that outline is convex), its rings with mitre
-    or round joins, simplified to 0.02 or 0.15 lane widths (:data:`RING_VARIANTS`): the variant
-    with the fewest items (waypoints and turns) that is at most 3 % longer, stays in the region
-    and covers it as well as the plain offsets (round joins, 0.02) within 0.05 points; the plain
-    offsets otherwise."""
+    or round joins, simplified to 0.02 lane widths (:data:`RING_VARIANTS`), or around
+    the outlines whose chords span pockets up to :data:`POCKET_DEPTHS` lanes deep, in chorded
+    rings (:mod:`gcs.planning.patterns.rings`: each ring an offset of the one flown before,
+    entered at a corner, back and forth inside where that costs fewer items): the variant with
+    the fewest items (waypoints and turns) that takes at most 12 % longer to fly (turns
+    included), keeps its waypoints in the region (or its outline) and covers the region as
+    well as the plain offsets (round joins, 0.02) within 0.05 points (and >= 99.65 % where
+    those reach it); the plain offsets otherwise; then simplified
+    (:func:`gcs.planning.simplify.simplify_region_path`: >= 99.5 % kept)."""
     c0, here = np.asarray(prev_centroid, float), np.asarray(prev_point, float)
+    l = float(lane_width)
     pts = drop_collinear(ring_array(region))
     if is_convex(pts):
-        return spiral_convex(pts, lane_width, c0, finish)
-    plain = spiral_offsets(region, lane_width, here, finish)
-    outline = outer_outline(region, lane_width)
+        return spiral_convex(pts, l, c0, finish)
+    plain = spiral_offsets(region, l, here, finish)
+    outline = outer_outline(region, l)
     opts = drop_collinear(ring_array(outline))
-    cands = []
+    cands = []  # (path, where its waypoints must lie)
     if outline is not region and is_convex(opts):
-        cands.append(spiral_convex(opts, lane_width, c0, finish, patch_region=region))
+        cands.append((spiral_convex(opts, l, c0, finish, patch_region=region), region))
     else:
         for join, tol in RING_VARIANTS:
             if outline is region and (join, tol) == ("round", 0.02):
                 continue  # that is ``plain``
-            cands.append(
-                spiral_offsets(outline, lane_width, here, finish, region, join, ring_tol=tol)
-            )
-    need = coverage_fractions({"r": region}, [plain], lane_width)["r"] - 5e-4
-    ok = [c for c in cands if _acceptable(region, c, plain, need, lane_width)]
-    return min(ok, key=_weight) if ok else plain
+            path = spiral_offsets(outline, l, here, finish, region, join, ring_tol=tol)
+            cands.append((path, region))
+    from gcs.planning.patterns import STAY_INSIDE  # the package imports this module
+
+    # Pieces left by keep-out zones get the spiral as before: what lies outside them may be a
+    # zone (and with chorded rings there the exported and uploaded camera items disagreed:
+    # tests/gcs/mission/test_export_upload.py, not understood yet)
+    for depth in () if STAY_INSIDE.get() else POCKET_DEPTHS:
+        cands.extend(_chorded_spirals(region, l, c0, here, finish, depth))
+    have = coverage_fractions({"r": region}, [plain], l)["r"]
+    # as well as plain within 0.05 points, and never so low that simplifying may take the
+    # region below the floor (simplify keeps >= the floor from a path >= floor + slack)
+    need = max(have - SLACK, min(have, COVERAGE_FLOOR + JOIN_MARGIN + SLACK))
+    ok = [c for c, within in cands if _acceptable(region, c, plain, need, l, within)]
+    best = min(ok, key=_weight) if ok else plain
+    # Waypoint economy for plans whose limits do not bind (the planner simplifies the others):
+    # the vertices the coverage can spare go here already.
+    if STAY_INSIDE.get():  # keep-out pieces: as before
+        return best
+    return simplify_region_path(region, best, l)[0]
+
+
+def _chorded_spirals(region, l: float, c0, here, finish: str, depth: float) -> list:
+    """The spirals of the outline whose chords span pockets up to ``depth`` lanes deep
+    (flown over: they lie outside the region, inside its hull): Algorithm 2 where that outline
+    is convex, and chorded rings with back-and-forth insides where those are cheaper."""
+    shell = outer_outline(region, l, depth, SHELL_BULGE, min_gain=1)
+    if shell is region and depth > POCKET_DEPTHS[0]:
+        return []  # the same as the shallower outline's
+    out = []
+    within = shell.union(region)  # patches fly the slivers the chords cut off
+    spts = drop_collinear(ring_array(shell))
+    if is_convex(spts):
+        out.append((spiral_convex(spts, l, c0, finish, patch_region=region), within))
+    levels = chorded_levels(shell, l)
+    path = spiral_offsets(shell, l, here, finish, region, levels=levels, lanes_bias=LANES_BIAS)
+    return [*out, (path, within)]
 
 
 # (join, ring tolerance in lane widths) of the offset rings tried on non-convex regions
-RING_VARIANTS = (("round", 0.02), ("mitre", 0.02), ("round", 0.15), ("mitre", 0.15))
+# (the 0.15 variants went: the chorded rings win where they did, and each variant costs a
+# spiral and a coverage measure per region)
+RING_VARIANTS = (("round", 0.02), ("mitre", 0.02))
 
 
-MAX_LONGER = 0.03  # a variant may fly at most this fraction more than the plain offsets
+MAX_LONGER = 0.12  # a variant may take at most this fraction more time than the plain offsets
+# Pocket depths (lane widths) of the outlines whose chorded rings are tried: 0.5 keeps ring 1
+# in the region; deeper pockets are flown over (waste: their area / l of path) to save the
+# waypoints and turns of OSM staircases on every ring (issue 11: waypoint economy).
+POCKET_DEPTHS = (0.5, 1.5, 3.0)
+SHELL_BULGE = 0.02  # lane widths an outline's chord may cut into the region (a gap that wide)
+LANES_BIAS = 1.2  # rings are kept unless back-and-forth insides cost 1/1.2 of their items
 
 
-def _length(path: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+def _time(path: np.ndarray) -> float:
+    """Seconds to fly ``path`` at the default vehicle's cruise and acceleration, turns
+    included (:func:`gcs.planning.turns.penalised_time`): fewer turns buy some length."""
+    v = VehicleProfile()
+    return penalised_time(path, v.speed, v.accel)
 
 
 def _weight(path: np.ndarray) -> int:
@@ -96,15 +147,17 @@ def _weight(path: np.ndarray) -> int:
 
 
 def _acceptable(
-    region: Polygon, cand: np.ndarray, plain: np.ndarray, need: float, l: float
+    region: Polygon, cand: np.ndarray, plain: np.ndarray, need: float, l: float, within=None
 ) -> bool:
-    """``cand`` costs fewer items than ``plain``, is at most 3 % longer, stays in the region
-    and covers >= ``need`` of it (``plain``'s coverage less 0.05 points)."""
+    """``cand`` costs fewer items than ``plain``, takes at most 12 % longer to fly, has its
+    waypoints in ``within`` (default the region) and covers >= ``need`` of the region (``plain``'s
+    coverage less 0.05 points)."""
     if _weight(cand) >= _weight(plain):
         return False
-    if _length(cand) > (1.0 + MAX_LONGER) * _length(plain):  # items are not worth flight time
+    if _time(cand) > (1.0 + MAX_LONGER) * _time(plain):  # items are not worth flight time
         return False
-    grown = region.buffer(1e-6 * max(1.0, region.length))
+    within = region if within is None else within
+    grown = within.buffer(max(1e-6 * within.length, 1e-3 * l))  # patches run along edges
     if not shapely.contains_xy(grown, cand[:, 0], cand[:, 1]).all():
         return False
     return coverage_fractions({"r": region}, [cand], l)["r"] >= need
@@ -229,164 +282,3 @@ def spiral_convex(
         target = Polygon(pts) if patch_region is None else patch_region
         return patch_gaps(dedupe(np.asarray(path)), target, l)
     return dedupe(np.asarray(path))
-
-
-def _residual(
-    ring_poly: Polygon, inner: list[Polygon], l: float, outer: bool = False
-) -> list[Polygon]:
-    """What lies deeper than the footprint of ring ``ring_poly`` but out of reach of the rings
-    ``inner`` nested in it (where inner edges vanished, arms that end, the centre): pieces big
-    enough to matter (l^2/4, thicker than l/5: the rounded joins of offset rings leave slivers
-    at every corner that are not worth a detour). ``outer``: ``ring_poly`` is the region
-    itself (no ring flown on its boundary), so everything out of reach counts."""
-    deep = ring_poly if outer else ring_poly.buffer(-l / 2, join_style="mitre")
-    if deep.is_empty:
-        return []
-    if inner:
-        reach = shapely.union_all(inner).buffer(l / 2, join_style="mitre", mitre_limit=10.0)
-        deep = deep.difference(reach)
-    return [g for g in polygon_pieces(deep, 0.25 * l * l) if not g.buffer(-0.1 * l).is_empty]
-
-
-def _axis_from(core, here, l: float) -> list[np.ndarray]:
-    """Fly what is left of the centre (thinner than a lane: inradius < l/2), nearest piece first:
-    its long axis when that covers the piece, else a loop around it (for bent or forked cores,
-    where a single chord would miss the arms)."""
-    out: list[np.ndarray] = []
-    pieces = [g for g in getattr(core, "geoms", [core]) if g.area >= 1e-3 * l * l]
-    while pieces:
-        piece = min(pieces, key=lambda g: g.exterior.distance(Point(here)))
-        pieces.remove(piece)
-        route = None
-        for seg in (spine(piece, l), principal_segment(piece)):
-            if seg is not None and piece.difference(footprint([seg], l)).area <= 2e-3 * piece.area:
-                if np.linalg.norm(seg[-1] - here) < np.linalg.norm(seg[0] - here):
-                    seg = seg[::-1]
-                route = list(seg)
-                break
-        if route is None:
-            route = list(_loop_from(ring_array(piece), here)[0])
-        out.extend(route)
-        here = route[-1]
-    return out
-
-
-def _loop_from(ring: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, float]:
-    """The closed CCW ring re-started at the point nearest ``here``; returns (points, length)."""
-    a, b = ring, np.roll(ring, -1, axis=0)
-    ab = b - a
-    den = np.maximum((ab * ab).sum(axis=1), EPS)
-    t = np.clip(((here - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    proj = a + t[:, None] * ab
-    k = int(np.argmin(np.linalg.norm(proj - here, axis=1)))
-    entry = proj[k]
-    loop = np.vstack([entry, ring[k + 1 :], ring[: k + 1], entry])
-    loop = dedupe(loop)
-    return loop, float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
-
-
-def _truncate(poly_line: np.ndarray, keep: float) -> np.ndarray:
-    """The first ``keep`` metres of a polyline."""
-    seg = np.linalg.norm(np.diff(poly_line, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if keep >= cum[-1]:
-        return poly_line
-    k = int(np.searchsorted(cum, keep, side="right"))
-    t = (keep - cum[k - 1]) / max(seg[k - 1], EPS)
-    end = poly_line[k - 1] + t * (poly_line[k] - poly_line[k - 1])
-    return np.vstack([poly_line[:k], end])
-
-
-def spiral_offsets(
-    region: Polygon,
-    lane_width: float,
-    here: np.ndarray,
-    finish: str,
-    patch_region=None,
-    join: str = "round",
-    ring_tol: float = 0.02,
-) -> np.ndarray:
-    """Spiral of inward offsets for any simple polygon, starting nearest ``here``;
-    ``patch_region`` (default ``region``): what the ``core`` finish patches the gaps of;
-    ``join``: the offsets' joins at reflex corners (``mitre``: one corner where ``round``
-    puts an arc; the images of two straight legs still reach the corner's edges); ``ring_tol``:
-    each ring's Douglas-Peucker tolerance, in lane widths."""
-    l = float(lane_width)
-    min_area = 1e-4 * l * l
-    simplify = ring_tol * l
-    levels: list[list[Polygon]] = []
-    d = 0.5 * l
-    while True:
-        shrunk = region.buffer(-d, quad_segs=4, join_style=join)
-        pieces = [p.simplify(simplify) for p in polygon_pieces(shrunk, min_area)]
-        pieces = [p for p in pieces if p.geom_type == "Polygon" and not p.is_empty]
-        if not pieces:
-            break
-        levels.append(pieces)
-        d += l
-    if not levels:  # thinner than a lane
-        seg = principal_segment(region)
-        if seg is None:
-            return np.asarray([here])
-        return seg if np.linalg.norm(seg[0] - here) <= np.linalg.norm(seg[-1] - here) else seg[::-1]
-
-    children: list[list[list[int]]] = []
-    for lv in range(len(levels)):
-        kids: list[list[int]] = [[] for _ in levels[lv]]
-        if lv + 1 < len(levels):
-            for ci, child in enumerate(levels[lv + 1]):
-                probe = child.representative_point()
-                parent = min(range(len(levels[lv])), key=lambda pi: levels[lv][pi].distance(probe))
-                kids[parent].append(ci)
-        children.append(kids)
-
-    path: list[np.ndarray] = []
-    pos = np.asarray(here, float)
-
-    def fly(lv: int, idx: int) -> None:
-        nonlocal pos
-        piece = levels[lv][idx]
-        loop, length = _loop_from(ring_array(piece), pos)
-        kids = list(children[lv][idx])
-        if kids:
-            # Leave the last lane width of the loop: the step-in to the inner ring covers it.
-            loop = _truncate(loop, max(length - l, 0.5 * length))
-        path.extend(loop)
-        pos = loop[-1]
-        # What lies deeper than this ring's footprint but out of reach of the inner rings (arms
-        # that end at this depth, the centre): flown as cores.
-        cores = []
-        if finish == "core":
-            cores = _residual(piece, [levels[lv + 1][ci] for ci in kids], l)
-        while cores:  # this ring's cores first: they lie next to it
-            nc = min(cores, key=lambda g: g.exterior.distance(Point(pos)))
-            cores.remove(nc)
-            axis = _axis_from(nc, pos, l)
-            path.extend(axis)
-            if axis:
-                pos = axis[-1]
-        while kids:
-            nk = min(kids, key=lambda ci: levels[lv + 1][ci].exterior.distance(Point(pos)))
-            kids.remove(nk)
-            fly(lv + 1, nk)
-
-    # Parts thinner than a lane (tails, necks) lie out of reach of the outermost ring.
-    thin = [] if finish == "none" else _residual(region, levels[0], l, outer=True)
-    roots: list = list(range(len(levels[0]))) + thin
-    while roots:
-        here_pt = Point(pos)
-        r = min(
-            roots,
-            key=lambda x: (levels[0][x] if isinstance(x, int) else x).exterior.distance(here_pt),
-        )
-        roots.remove(r)
-        if isinstance(r, int):
-            fly(0, r)
-        else:
-            axis = _axis_from(r, pos, l)
-            path.extend(axis)
-            if axis:
-                pos = axis[-1]
-    out = dedupe(np.asarray(path))
-    target = region if patch_region is None else patch_region
-    return patch_gaps(out, target, l) if finish == "core" else out
