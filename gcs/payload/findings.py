@@ -7,8 +7,9 @@
 2. :func:`merge`: observations of one defect in overlapping images are clustered by ground
    distance (scipy cKDTree pairs, shortest first, union-find): two observations link when they
    are within ``max(merge_min_m, merge_size_factor x the larger one's long side)``, look alike
-   (peak ΔT and area within ``merge_dt_ratio`` / ``merge_area_ratio``, unless one is cut by the
-   image border) and their clusters share no capture (two blobs of one image are two defects).
+   (peak ΔT and area within ``merge_dt_ratio`` / ``merge_area_ratio``; a view cut by the image
+   border only not larger than the area ratio allows) and their clusters share no capture (two
+   blobs of one image are two defects).
 3. :func:`classify`: the kind from the best view (lowest view score; a view that touches the
    image border only when no other) by the rules of :class:`ClassifyParams`, the one place
    of the thresholds. Position: the mean of the observations weighted by ``1 / (0.1 + view²)``.
@@ -198,15 +199,22 @@ def merge(
 
 
 def _alike(a: Observation, b: Observation, params: ClassifyParams) -> bool:
-    """Could two observations be one defect? Peak ΔT and area within the merge ratios; a view
-    cut by the image border (partial, against a biased background) is alike to anything."""
+    """Could two observations be one defect? Peak ΔT and area within the merge ratios. A view
+    cut by the image border (partial, against a biased background) may have any ΔT and be any
+    smaller part of the whole, but not larger than ``merge_area_ratio`` x a whole view: a cut
+    removes pixels. (A large warm area cut by the border, 1.8 m², once linked a glint's
+    0.02 m² fragment on the next module 1.5 m away in the next image, so the glint counted as
+    seen from two viewpoints and became a finding: West Kingsmill, seed 1, clutter on.)"""
     da, db = a.detection, b.detection
-    if da.touches_border or db.touches_border:
+    if da.touches_border and db.touches_border:
         return True
-    lo, hi = sorted((max(da.peak_dt_k, 1e-6), max(db.peak_dt_k, 1e-6)))
-    if hi > params.merge_dt_ratio * lo:
-        return False
     lo, hi = sorted((max(a.area_m2, 1e-9), max(b.area_m2, 1e-9)))
+    if da.touches_border or db.touches_border:
+        cut, whole = (a, b) if da.touches_border else (b, a)
+        return max(cut.area_m2, 1e-9) <= params.merge_area_ratio * max(whole.area_m2, 1e-9)
+    lo_t, hi_t = sorted((max(da.peak_dt_k, 1e-6), max(db.peak_dt_k, 1e-6)))
+    if hi_t > params.merge_dt_ratio * lo_t:
+        return False
     return hi <= params.merge_area_ratio * lo
 
 

@@ -143,6 +143,24 @@ def test_merge_links_by_distance_and_likeness_never_within_one_capture():
     assert merge([]) == []
 
 
+def test_a_view_cut_by_the_border_is_part_of_a_whole_never_larger():
+    """A border-cut view links a whole view (any ΔT, any smaller area), but a large warm area
+    cut by the border does not swallow a small blob of another image: a glint's 0.02 m²
+    fragment once merged so with a 1.8 m² cut blob 1.5 m away and became a finding."""
+    glint = _obs(1, 0.0, 0.0)  # 0.02 m², 10 K
+    cut = _obs(2, 1.5, 0.0, size=2.6)  # 0.6 x 2.6 m reach: within it
+    cut.area_m2, cut.detection.peak_dt_k, cut.detection.touches_border = 1.8, 2.0, True
+    assert len(merge([glint, cut])) == 2
+    whole = _obs(3, 0.0, 0.0, size=1.7)  # a hot module seen whole...
+    whole.area_m2 = 1.6
+    part = _obs(4, 0.6, 0.0, size=1.0)  # ... and cut by the border in the next image
+    part.area_m2, part.detection.peak_dt_k, part.detection.touches_border = 0.7, 3.0, True
+    assert len(merge([whole, part])) == 1
+    other = _obs(5, 0.4, 0.0, size=1.0)  # two cut views: either may be the smaller part
+    other.area_m2, other.detection.touches_border = 0.05, True
+    assert len(merge([part, other])) == 1
+
+
 def test_classify_rules_from_the_params():
     p = ClassifyParams()
     d = _obs(1, 0, 0).detection
