@@ -80,13 +80,20 @@ class PlantLayout:
 
     def raster(self, x0: float, y0: float, nx: int, ny: int, res: float) -> np.ndarray:
         """(ny, nx) float32 of the window whose cell (i, j) centre is (x0 + (j + .5) res,
-        y0 + (i + .5) res): +1 on a module, -1 off."""
+        y0 + (i + .5) res): +1 on a module, -1 off.
+
+        Pillow fills the pixels a polygon's edges pass through, as if it floored the vertex
+        coordinates (a box from 1.2 to 5.2 fills pixels 1..5): the vertices are given with the
+        cells' corners at integers, so that the filled cells' centroid is the module's (their
+        area is ~5 % larger). With the centres at integers (vertices - 0.5 cell) every module
+        came out half a cell south-west, and every registration moved its image by as much
+        (-0.025 m east and north at 0.05 m: the median correction of a flight with true GPS)."""
         win = shapely.box(x0, y0, x0 + nx * res, y0 + ny * res)
         im = Image.new("L", (nx, ny), 0)
         draw = ImageDraw.Draw(im)
         for k in self.tree.query(win):
             c = self._coords[int(k)]
-            pts = [((px - x0) / res - 0.5, (py - y0) / res - 0.5) for px, py in c]
+            pts = [((px - x0) / res, (py - y0) / res) for px, py in c]
             draw.polygon(pts, fill=1)
         return np.asarray(im, dtype=np.float32) * 2.0 - 1.0
 

@@ -79,3 +79,39 @@ def test_a_bad_layout_is_a_clear_error(doc, words):
     with pytest.raises(LayoutError) as e:
         parse_layout(doc)
     assert words in str(e.value) and e.value.http_status == 422
+
+
+def test_the_layout_raster_puts_each_module_where_it_is():
+    """The raster the images are registered against: the cells marked module have the
+    module's centroid (within a tenth of a cell on average over grid offsets, any heading),
+    so a flight with true GPS is not moved. Pillow fills the pixels a polygon's edges pass
+    through; with the cell centres at integers every module came out half a cell south-west
+    and every registration moved its image by -0.025 m east and north."""
+    from gcs.geo import LocalFrame
+
+    frame = LocalFrame.around([-4.0], [50.0])
+    rng = np.random.default_rng(3)
+    corners = [(-0.85, -0.5), (0.85, -0.5), (0.85, 0.5), (-0.85, 0.5), (-0.85, -0.5)]
+    feats = []
+    for k in range(12):
+        th, cx, cy = rng.uniform(0, math.pi), 8.0 * k, rng.uniform(-1, 1)
+        c, s = math.cos(th), math.sin(th)
+        ring = [(cx + u * c - v * s, cy + u * s + v * c) for u, v in corners]
+        lonlat = [list(map(float, p)) for p in frame.points_to_wgs84(ring)]
+        props = {"role": "module", "region": 1, "row": 1, "table": 1, "index": k}
+        geom = {"type": "Polygon", "coordinates": [lonlat]}
+        feats.append({"type": "Feature", "geometry": geom, "properties": props})
+    layout = parse_layout({"type": "FeatureCollection", "features": feats})
+    res, errs, areas = 0.05, [], []
+    for poly in layout.polys:
+        mx, my = poly.centroid.x, poly.centroid.y
+        for _ in range(8):
+            x0, y0 = mx - 2.0 + rng.uniform(0, res), my - 2.0 + rng.uniform(0, res)
+            r = layout.raster(x0, y0, 80, 80, res)
+            ii, jj = np.nonzero(r > 0)
+            errs.append((x0 + (jj.mean() + 0.5) * res - mx, y0 + (ii.mean() + 0.5) * res - my))
+            areas.append(len(ii) * res * res / poly.area)
+    bias = np.mean(errs, axis=0)
+    assert np.all(np.abs(bias) < 0.1 * res), bias / res
+    assert np.max(np.abs(errs)) < res, np.max(np.abs(errs)) / res
+    assert 0.95 < np.mean(areas) < 1.1
