@@ -12,8 +12,10 @@ inferred from the images by :mod:`gcs.payload.infer`):
 2. **Consistent across views.** A defect stays on its module from every viewpoint; a sun
    glint moves with the camera, a cloud shadow's edge with the wind. The views of a finding
    are the images whose (registered) footprint holds its position at least
-   ``view_margin_m`` inside, counted as distinct viewpoints (images taken within
-   ``viewpoint_m`` of each other see the same glint: one viewpoint); when there are
+   ``view_margin_m`` inside, counted as distinct viewpoints (images taken from camera
+   positions within ``viewpoint_m`` of each other see the same glint, moved by less than the
+   merge distance, so it merged into one candidate seen in both: one viewpoint; the camera
+   position, not the footprint's centre, which a tilt in a turn moves by metres); when there are
    ``min_views`` or more and the finding was detected from fewer than ``min_seen_share`` of
    them, it is rejected as ``inconsistent`` (real defects are seen from nearly all).
    A finding seen by a single image is kept (nothing contradicts it).
@@ -45,7 +47,7 @@ class ScreenParams:
 
     module_tolerance_m: float = 0.3
     view_margin_m: float = 0.4
-    viewpoint_m: float = 1.0  # images whose footprint centres are this close: one viewpoint
+    viewpoint_m: float = 1.0  # images whose camera positions are this close: one viewpoint
     min_views: int = 2
     min_seen_share: float = 0.6  # defects are seen from nearly all their views (soiling: 5 of 7)
 
@@ -85,13 +87,18 @@ def screen(
     layout: PlantLayout,
     params: ScreenParams = ScreenParams(),
     reject: bool = True,
+    positions: Mapping[Any, tuple[float, float]] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """(kept findings, ``{"off_module": n, "inconsistent": n, "candidates": n, "rejected":
     [{kind, lat, lon, delta_t_k, reason, views, seen}]}``). With ``reject`` False (a layout
     inferred from the images, not an as-built one) nothing is dropped: the findings are
-    numbered where a module holds them and the candidates are only counted."""
+    numbered where a module holds them and the candidates are only counted. ``positions``:
+    capture id -> the camera's (x, y) in the layout's metres, which tell the viewpoints
+    apart (else the footprints' centres)."""
     ids = list(footprints)
     centres = {str(i): footprints[i].centroid for i in ids}
+    if positions is not None:
+        centres.update({str(i): shapely.Point(*map(float, xy)) for i, xy in positions.items()})
     inner = [footprints[i].buffer(-params.view_margin_m) for i in ids]
     tree = shapely.STRtree(inner) if inner else None
     kept, rejected = [], []

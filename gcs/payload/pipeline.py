@@ -238,7 +238,7 @@ def inspect_mission(
     id: Registration}, "screening": {...} | None, "layout": PlantLayout | None}``."""
     from gcs.payload.infer import infer_layout
     from gcs.payload.layout import parse_layout
-    from gcs.payload.modules import footprints_local, screen
+    from gcs.payload.modules import ScreenParams, footprints_local, screen
     from gcs.payload.register import register_mission
 
     analysed = [r for r in rows if r.get("analysis") and r.get("lat") is not None]
@@ -265,7 +265,14 @@ def inspect_mission(
     found = build_findings(placed, cams, regions=regions or None, params=params)
     screening = None
     if lay is not None:
-        found, screening = screen(found, footprints_local(placed, cams, lay), lay, reject=as_built)
+        # cameras closer than the merge distance are one viewpoint: a glint (which moves with
+        # the camera) seen from both merged into one candidate "seen" twice; farther apart,
+        # it moved out of the merge and the view that does not show it contradicts it
+        sp = ScreenParams(viewpoint_m=params.merge_min_m)
+        fps = footprints_local(placed, cams, lay)
+        at = {r["id"]: lay.frame.to_local(float(r["lon"]), float(r["lat"])) for r in placed
+              if r.get("id") in fps}  # fmt: skip
+        found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source
     return {"findings": found, "registrations": regs, "screening": screening, "layout": lay,
             "registration_ms": reg_ms / max(len(usable), 1),

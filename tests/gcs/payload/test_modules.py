@@ -160,3 +160,40 @@ def test_the_module_outlines_are_drawn_in_a_real_browser(scene, tmp_path):
             assert "not seen from the other views" in page.locator("#fig-rejected").inner_text()
         finally:
             browser.close()
+
+
+def _one_module_layout():
+    from gcs.geo import LocalFrame
+
+    frame = LocalFrame.around([-4.0], [50.0])
+    ring = [(-0.85, -0.5), (0.85, -0.5), (0.85, 0.5), (-0.85, 0.5), (-0.85, -0.5)]
+    lonlat = [list(map(float, q)) for q in frame.points_to_wgs84(ring)]
+    props = {"role": "module", "region": 1, "row": 1, "table": 1, "index": 0}
+    feat = {"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [lonlat]},
+            "properties": props}  # fmt: skip
+    return parse_layout({"type": "FeatureCollection", "features": [feat]})
+
+
+def test_viewpoints_are_told_apart_by_the_camera_positions_not_the_footprints():
+    """A glint moves with the camera. Two images from cameras 0.5 m apart show it 0.5 m apart,
+    which merges into one candidate seen in both: one viewpoint, whatever their footprints'
+    centres (a tilt in a turn moves those by metres). Cameras 0.8 m apart: the glints did not
+    merge (0.6 m with registration), so the two images are two viewpoints."""
+    from shapely.geometry import box
+
+    from gcs.payload.modules import ScreenParams, screen
+
+    layout = _one_module_layout()
+    lon, lat = layout.frame.to_wgs84(0.2, 0.1)
+    glint = {"kind": "hot_spot", "lat": lat, "lon": lon, "delta_t_k": 20.0,
+             "captures": [1, 2], "detail": {}}  # fmt: skip
+    # footprint centres 3 m apart (image 2 tilted), a third image that does not show it
+    fps = {1: box(-9, -7, 9, 7), 2: box(-6, -7, 12, 7), 3: box(-12, -7, 6, 7)}
+    sp = ScreenParams(viewpoint_m=0.6)
+    kept, st = screen([glint], fps, layout, sp, positions={1: (0, 0), 2: (0.5, 0), 3: (-6, 0)})
+    assert not kept and st["rejected"][0]["seen"] == 1 and st["rejected"][0]["views"] == 2
+    # by footprint centre the two would have been two viewpoints, and the glint kept (2 of 3)
+    kept, st = screen([glint], fps, layout, sp)
+    assert len(kept) == 1 and kept[0]["detail"]["seen"] == 2
+    kept, st = screen([glint], fps, layout, sp, positions={1: (0, 0), 2: (0.8, 0), 3: (-6, 0)})
+    assert len(kept) == 1 and (kept[0]["detail"]["seen"], kept[0]["detail"]["views"]) == (2, 3)
