@@ -7,8 +7,11 @@ the plant's as-built layout (the emulator's truth without its defects) in every 
 
 Per condition: recall, precision, the share of matched findings that name the right module
 (region, row, table, index), median and p95 position error, the clutter candidates rejected
-(off a module, or inconsistent across the views) and the processing time per image (analysis
-after the flight plus registration). Targets (GPS bias 2 m and clutter on, ``both``): recall
+(off a module, or inconsistent across the views) and the time per image: CPU time of the
+GCS's analysing thread only (not the emulator, downloads, store): the image's own analysis
+(read, footprint, panel mask, detection; median of 40 images run again after the flight)
+plus the mission's analysis after the images (registration, merge, screening) per image.
+Targets (GPS bias 2 m and clutter on, ``both``): recall
 and precision >= 0.95, module id correct >= 0.95, median error <= 0.25 m, <= 25 ms per image.
 """
 
@@ -40,6 +43,7 @@ COLUMNS = (
     ("median error, m", "median_error_m"), ("p95 error, m", "p95_error_m"),
     ("clutter rejected (off module / inconsistent)", "rejected"),
     ("time per image, ms", "time_per_image_ms"), ("registration, ms/image", "registration_ms"),
+    ("mission analysis, ms/image", "mission_cpu_ms"),
     ("median correction, m", "median_shift"), ("images", "images"),
     ("defects / findings / matched", "counts"),
 )  # fmt: skip

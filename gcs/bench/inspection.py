@@ -324,10 +324,15 @@ def figures(cfg: InspectionConfig, sc: Any, run: dict, truth: dict, wall_s: floa
         "rejected_clutter": (summ.get("rejected") or {}).get("off_module", 0)
         + (summ.get("rejected") or {}).get("inconsistent", 0),
         "registration": reg, "registration_ms": reg.get("cpu_ms_per_image"),
-        # analysis and registration CPU time per image (the wall time of a loaded host, in
-        # flight, is in processing_ms_in_flight and registration.ms_per_image)
+        # the GCS's analysis work per image, CPU time of the analysing thread only (not the
+        # emulator, downloads, store or event loop): the image's own analysis (analyse_image:
+        # read, footprint, panel mask, detection, georeferencing; median of a sample, run again
+        # after the flight) + the mission's analysis after it (registration, merge, screening)
+        # per image. Wall times of a loaded host: processing_ms_in_flight, registration
         "time_per_image_ms": None if quiet["cpu_median_ms"] is None else round(
-            quiet["cpu_median_ms"] + (reg.get("cpu_ms_per_image") or 0.0), 2),
+            quiet["cpu_median_ms"] + (reg.get("mission_cpu_ms_per_image")
+                                      or reg.get("cpu_ms_per_image") or 0.0), 2),
+        "mission_cpu_ms": reg.get("mission_cpu_ms_per_image"),
         "gps_bias_m": cfg.gps_bias, "clutter": cfg.clutter,
         "flight_s": round(run["flight_s"], 1), "wall_s": round(wall_s, 1),
         "flights": run["flights"], "errors": run["collector_errors"] + run["pipeline_errors"],

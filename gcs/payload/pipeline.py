@@ -274,16 +274,22 @@ def inspect_mission(
               if r.get("id") in fps}  # fmt: skip
         found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source
+    # the mission's whole analysis after the images' own (registration, merge, screening):
+    # this thread's CPU per image
+    mission_cpu_ms = (time.thread_time() - c0) * 1e3 / max(len(usable), 1)
     return {"findings": found, "registrations": regs, "screening": screening, "layout": lay,
             "registration_ms": reg_ms / max(len(usable), 1),
-            "registration_cpu_ms": reg_cpu_ms / max(len(usable), 1)}  # fmt: skip
+            "registration_cpu_ms": reg_cpu_ms / max(len(usable), 1),
+            "mission_cpu_ms": mission_cpu_ms}  # fmt: skip
 
 
 def registration_summary(
-    regs: dict[Any, Any], per_image_ms: float, cpu_ms: float | None = None
-) -> dict[str, Any] | None:
-    """Median / p95 / max correction (m) of the registered images, and (wall, CPU) ms per
-    image of the layout inference and registration."""
+    regs: dict[Any, Any], per_image_ms: float, cpu_ms: float | None = None,
+    mission_cpu_ms: float | None = None,
+) -> dict[str, Any] | None:  # fmt: skip
+    """Median / p95 / max correction (m) of the registered images, (wall, CPU) ms per image of
+    the layout inference and registration, and CPU ms per image of the mission's whole
+    analysis after the images' own (registration, merge, screening)."""
     moved = [math.hypot(r.dx_m, r.dy_m) for r in regs.values() if r.method != "gps"]
     if not regs:
         return None
@@ -294,6 +300,7 @@ def registration_summary(
         "p95_shift_m": round(float(np.percentile(arr, 95)), 3),
         "max_shift_m": round(float(arr.max()), 3), "ms_per_image": round(per_image_ms, 3),
         "cpu_ms_per_image": None if cpu_ms is None else round(cpu_ms, 3),
+        "mission_cpu_ms_per_image": None if mission_cpu_ms is None else round(mission_cpu_ms, 3),
     }  # fmt: skip
 
 
@@ -357,7 +364,8 @@ async def finish_mission(
             len(r["gaps"]) for r in coverage["regions"].values()),
         "processing": timing_summary(rows),
         "registration": registration_summary(
-            out["registrations"], out["registration_ms"], out["registration_cpu_ms"]),
+            out["registrations"], out["registration_ms"], out["registration_cpu_ms"],
+            out["mission_cpu_ms"]),
         "layout": None if out["layout"] is None else out["layout"].source,
         "rejected": None if screening is None else {
             k: screening[k] for k in ("candidates", "off_module", "inconsistent")},

@@ -54,13 +54,17 @@ class RegisterParams:
 
     search_m: float = 8.0  # half-width of the coarse search (GPS bias up to ~4 sigma of 2 m)
     coarse_res: float = 0.2
-    fine_res: float = 0.05
+    # 0.1 m cells, every 3rd pixel (~0.08-0.11 m at 30-40 m): the images of a 30-40 m flight
+    # cover 4x more 0.05 m cells than at 20 m, and the FFTs grew with them (20 ms per image on
+    # the full West Kingsmill flight); at 0.1 m the correction of a true-GPS flight is
+    # 0.006 m median (0.003 at 0.05 m), the findings' error 0.011 m (0.009)
+    fine_res: float = 0.1
     fine_m: float = 0.6  # half-width of the fine search around the coarse shift
-    step_px: int = 2  # pixel sampling of the observation
+    step_px: int = 3  # pixel sampling of the observation
     weight: float = 25.0  # Viterbi emission = weight x score
     drift_m_s: float = 0.05  # how fast the GPS bias may wander (m/s), at least one cell a step
     prior_sigma_m: float = 3.0  # the first image's shift: zero-mean with this sigma
-    fit_cells: int = 4  # the information's quadratic is fitted within this many fine cells
+    fit_cells: int = 2  # the information's quadratic is fitted within this many fine cells
     scale_step: float = 0.03  # altitude: relative step of the scores (and +-3 steps at most)
     scale_every: int = 3  # ... measured on every n-th image of a vehicle
     scale_s: float = 30.0  # ... smoothed over this many seconds
@@ -180,12 +184,13 @@ def observe(
     gx *= np.float32(2.0)
     gy += gx
     gy += panel
-    both = np.bincount(gy.astype(np.intp), minlength=2 * nx * ny).reshape(-1, 2)
-    hot = both[:, 1]
-    cnt = both[:, 0] + hot
-    r = np.zeros(nx * ny, np.float32)
-    seen = cnt > 0
-    r[seen] = (2.0 * hot[seen] - cnt[seen]) / cnt[seen]
+    both = np.bincount(gy.astype(np.intp), minlength=2 * nx * ny)
+    both = both.astype(np.float32).reshape(-1, 2)  # (ground, panel) samples per cell
+    # (panel - ground) / samples, 0 where none (0 / 1), in float32: no boolean indexing
+    r = both[:, 1] - both[:, 0]
+    cnt = both[:, 0] + both[:, 1]
+    np.maximum(cnt, 1.0, out=cnt)
+    r /= cnt
     return _Obs(r.reshape(ny, nx), i0, j0, float(x), float(y))
 
 
