@@ -238,7 +238,7 @@ def inspect_mission(
     id: Registration}, "screening": {...} | None, "layout": PlantLayout | None}``."""
     from gcs.payload.infer import infer_layout
     from gcs.payload.layout import parse_layout
-    from gcs.payload.modules import footprints_local, screen
+    from gcs.payload.modules import ScreenParams, footprints_local, screen
     from gcs.payload.register import register_mission
 
     analysed = [r for r in rows if r.get("analysis") and r.get("lat") is not None]
@@ -265,18 +265,31 @@ def inspect_mission(
     found = build_findings(placed, cams, regions=regions or None, params=params)
     screening = None
     if lay is not None:
-        found, screening = screen(found, footprints_local(placed, cams, lay), lay, reject=as_built)
+        # cameras closer than the merge distance are one viewpoint: a glint (which moves with
+        # the camera) seen from both merged into one candidate "seen" twice; farther apart,
+        # it moved out of the merge and the view that does not show it contradicts it
+        sp = ScreenParams(viewpoint_m=params.merge_min_m)
+        fps = footprints_local(placed, cams, lay)
+        at = {r["id"]: lay.frame.to_local(float(r["lon"]), float(r["lat"])) for r in placed
+              if r.get("id") in fps}  # fmt: skip
+        found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source
+    # the mission's whole analysis after the images' own (registration, merge, screening):
+    # this thread's CPU per image
+    mission_cpu_ms = (time.thread_time() - c0) * 1e3 / max(len(usable), 1)
     return {"findings": found, "registrations": regs, "screening": screening, "layout": lay,
             "registration_ms": reg_ms / max(len(usable), 1),
-            "registration_cpu_ms": reg_cpu_ms / max(len(usable), 1)}  # fmt: skip
+            "registration_cpu_ms": reg_cpu_ms / max(len(usable), 1),
+            "mission_cpu_ms": mission_cpu_ms}  # fmt: skip
 
 
 def registration_summary(
-    regs: dict[Any, Any], per_image_ms: float, cpu_ms: float | None = None
-) -> dict[str, Any] | None:
-    """Median / p95 / max correction (m) of the registered images, and (wall, CPU) ms per
-    image of the layout inference and registration."""
+    regs: dict[Any, Any], per_image_ms: float, cpu_ms: float | None = None,
+    mission_cpu_ms: float | None = None,
+) -> dict[str, Any] | None:  # fmt: skip
+    """Median / p95 / max correction (m) of the registered images, (wall, CPU) ms per image of
+    the layout inference and registration, and CPU ms per image of the mission's whole
+    analysis after the images' own (registration, merge, screening)."""
     moved = [math.hypot(r.dx_m, r.dy_m) for r in regs.values() if r.method != "gps"]
     if not regs:
         return None
@@ -287,6 +300,7 @@ def registration_summary(
         "p95_shift_m": round(float(np.percentile(arr, 95)), 3),
         "max_shift_m": round(float(arr.max()), 3), "ms_per_image": round(per_image_ms, 3),
         "cpu_ms_per_image": None if cpu_ms is None else round(cpu_ms, 3),
+        "mission_cpu_ms_per_image": None if mission_cpu_ms is None else round(mission_cpu_ms, 3),
     }  # fmt: skip
 
 
@@ -350,7 +364,8 @@ async def finish_mission(
             len(r["gaps"]) for r in coverage["regions"].values()),
         "processing": timing_summary(rows),
         "registration": registration_summary(
-            out["registrations"], out["registration_ms"], out["registration_cpu_ms"]),
+            out["registrations"], out["registration_ms"], out["registration_cpu_ms"],
+            out["mission_cpu_ms"]),
         "layout": None if out["layout"] is None else out["layout"].source,
         "rejected": None if screening is None else {
             k: screening[k] for k in ("candidates", "off_module", "inconsistent")},
