@@ -190,11 +190,12 @@ def test_the_operator_confirms_the_swap(service):
         assert a["progress"]["state"] == "waiting" and a["progress"]["eta_s"] > 0
 
         def pushed_waiting() -> bool:  # the WebSocket shows it too: sortie 1 of 2, waiting
-            for msg in feed.of("mission"):
+            for msg in feed.of("mission"):  # any such message (not only the first one)
                 mm = msg["mission"]
                 if mm["id"] == mid and mm["status"] == "waiting":
                     b = mm["assignments"][0]
-                    return (b["sortie"], b["sorties"], b["progress"]["state"]) == (1, 2, "waiting")
+                    if (b["sortie"], b["sorties"], b["progress"]["state"]) == (1, 2, "waiting"):
+                        return True
             return False
 
         wait_until(pushed_waiting, 10, "a waiting mission message")
