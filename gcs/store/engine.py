@@ -15,6 +15,8 @@ from an installed package), applied to head at open in one immediate transaction
 from __future__ import annotations
 
 import os
+import sqlite3
+import time
 from pathlib import Path
 from typing import Any
 
@@ -83,7 +85,7 @@ def _sqlite_setup(engine: Engine, busy_timeout_ms: int) -> None:
         cursor = dbapi_connection.cursor()
         try:
             cursor.execute(f"PRAGMA busy_timeout = {int(busy_timeout_ms)}")
-            cursor.execute("PRAGMA journal_mode = WAL")
+            _wal(cursor, busy_timeout_ms / 1000)
             cursor.execute("PRAGMA synchronous = NORMAL")
             cursor.execute("PRAGMA foreign_keys = ON")
         finally:
@@ -93,6 +95,24 @@ def _sqlite_setup(engine: Engine, busy_timeout_ms: int) -> None:
     def _on_begin(conn: Connection) -> None:
         immediate = conn.get_execution_options().get("sqlite_immediate", False)
         conn.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
+
+
+def _wal(cursor: Any, timeout_s: float) -> None:
+    """``journal_mode = WAL``, tried again while another connection holds the lock it needs:
+    on a fresh file opened by several processes at once, the switch can be answered "database
+    is locked" at once: SQLite does not run the busy handler for it, so the busy timeout does
+    not help (a first open failed so now and then: test_concurrent_first_opens)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:  # WAL is kept in the file: after its first open there is nothing to switch
+            if str(cursor.execute("PRAGMA journal_mode").fetchone()[0]).lower() == "wal":
+                return
+            cursor.execute("PRAGMA journal_mode = WAL")
+            return
+        except sqlite3.OperationalError as exc:
+            if "locked" not in str(exc) or time.monotonic() > deadline:
+                raise
+            time.sleep(0.02)
 
 
 def alembic_config(connection: Connection | None = None) -> Config:
