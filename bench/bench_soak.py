@@ -11,7 +11,7 @@ over the interval), missions completed. At the end: missions acknowledged (201 o
 and its status at least as far as acknowledged), and the first/last RSS and open files.
 
     .venv/bin/python bench/bench_soak.py [--seconds 120] [--vehicles 50] [--lanes 10]
-                                         [--speedup 10] [--every 10] [--signing]
+                                         [--speedup 10] [--every 10] [--signing] [--no-kill]
 
 No assert on timing; exit 1 only if an acknowledged mission is missing after the restart.
 """
@@ -137,26 +137,42 @@ def scenario(lane: int, uavs: int) -> dict:
 
 
 def lane_loop(svc: Service, sh: Shared, lane: int, uavs: int) -> None:
-    """Plan, upload, start, wait completed, again; any failure (the service killed) waits a
-    moment and starts over with a new mission."""
+    """Plan, upload, start, wait completed, again. After a call without an answer (the service
+    killed) the lane goes on with the mission it had, as an operator would: it follows it if it
+    still flies, starts it if it is uploaded, uploads it again if it is planned or failed (at
+    most 3 times), and plans a new one only once it has ended. (Starting over with a new
+    mission left the old ones owning their vehicles: uploaded, never started.)"""
+    mid: int | None = None
+    tries = 0
     with httpx.Client(headers=AUTH, timeout=30) as c:
         while not sh.stop.is_set():
             try:
-                body = {"name": f"lane{lane}", "scenario": scenario(lane, uavs)}
-                r = c.post(f"{svc.base}/api/missions", json=body)
-                if r.status_code != 201:
-                    with sh.lock:
-                        sh.refused[("create", r.status_code, r.text[:90])] += 1
-                    time.sleep(1)
-                    continue
-                mid = r.json()["id"]
-                sh.ack(mid, "planned")
-                if not _advance(c, svc, sh, mid, "upload", "uploaded", 60):
-                    continue
-                if not _advance(c, svc, sh, mid, "start", "completed", 300):
+                status = None
+                if mid is not None:
+                    status = c.get(f"{svc.base}/api/missions/{mid}").json()["status"]
+                if status in (None, "completed", "aborted") or tries >= 3:
+                    body = {"name": f"lane{lane}", "scenario": scenario(lane, uavs)}
+                    r = c.post(f"{svc.base}/api/missions", json=body)
+                    if r.status_code != 201:
+                        with sh.lock:
+                            sh.refused[("create", r.status_code, r.text[:90])] += 1
+                        time.sleep(1)
+                        continue
+                    mid, status, tries = r.json()["id"], "planned", 0
+                    sh.ack(mid, "planned")
+                if status in ("planned", "failed"):
+                    tries += 1
+                    if not _advance(c, svc, sh, mid, "upload", "uploaded", 60):
+                        continue
+                    status = "uploaded"
+                if status == "uploaded":
+                    if not _advance(c, svc, sh, mid, "start", "completed", 300):
+                        continue
+                elif not _follow(c, svc, sh, mid, "completed", 300):  # uploading, flying...
                     continue
                 with sh.lock:
                     sh.completed += 1
+                mid = None
             except httpx.HTTPError:
                 with sh.lock:
                     sh.errors += 1
@@ -182,6 +198,13 @@ def _advance(c: httpx.Client, svc: Service, sh: Shared, mid: int, verb: str, wan
         time.sleep(1)
         return False
     sh.ack(mid, "uploading" if verb == "upload" else "flying")
+    return _follow(c, svc, sh, mid, want, timeout, verb)
+
+
+def _follow(c: httpx.Client, svc: Service, sh: Shared, mid: int, want: str, timeout: float,
+            verb: str = "follow") -> bool:  # fmt: skip
+    """Wait for mission ``mid`` to reach ``want`` (False when it failed, was aborted, or did
+    not get there within ``timeout`` s)."""
     end = time.monotonic() + timeout
     while not sh.stop.is_set() and time.monotonic() < end:
         m = c.get(f"{svc.base}/api/missions/{mid}").json()
@@ -257,6 +280,7 @@ def main() -> int:
     ap.add_argument("--lanes", type=int, default=10)
     ap.add_argument("--speedup", type=float, default=10.0)
     ap.add_argument("--every", type=float, default=10.0)
+    ap.add_argument("--no-kill", action="store_true", help="no kill -9 and restart")
     ap.add_argument("--ws-clients", type=int, default=4)
     ap.add_argument("--signing", action="store_true", help="MAVLink signing required")
     a = ap.parse_args()
@@ -294,7 +318,7 @@ def main() -> int:
     try:
         while (t := time.monotonic() - t0) < a.seconds:
             time.sleep(a.every)
-            if not killed and t >= a.seconds / 2:
+            if not killed and not a.no_kill and t >= a.seconds / 2:
                 svc.kill9()
                 print(f"soak: kill -9 at t = {t:.0f} s; restarting", flush=True)
                 svc.start()
@@ -315,6 +339,19 @@ def main() -> int:
     lost = []
     with httpx.Client(headers=AUTH, timeout=60) as c:
         found = {m["id"]: m["status"] for m in c.get(f"{svc.base}/api/missions").json()}
+        unfinished = [m for m, st in found.items() if st in ("uploading", "flying", "waiting")]
+        for mid in unfinished[:5]:  # what a mission still going at the end is waiting for
+            m = c.get(f"{svc.base}/api/missions/{mid}").json()
+            states = [(a["uav"], a["state"], a["sent"], a["total"], a["progress"].get("state"),
+                       a["progress"].get("reason")) for a in m["assignments"]]  # fmt: skip
+            print(f"soak: mission {mid} {m['status']} at the end ({m.get('error')}): {states}")
+            vehicles = {v.get("system_id", v.get("system")): v for v in c.get(
+                f"{svc.base}/api/vehicles").json()}  # fmt: skip
+            for a in m["assignments"][:2]:
+                v = vehicles.get(a["system"]) or {}
+                keys = ("armed", "mode", "alt", "landed", "current_item", "mission_state")
+                print(f"soak:   {a['uav']} = vehicle {a['system']}: "
+                      f"{ {k: v.get(k) for k in keys} }")  # fmt: skip
     for mid, status in sorted(sh.acked.items()):
         got = found.get(mid)
         behind = got is None or (got in ORDER and ORDER.index(got) < ORDER.index(status))
