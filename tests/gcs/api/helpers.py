@@ -48,6 +48,17 @@ def wait_until(probe: Any, timeout: float, what: str, every: float = 0.1) -> Any
     raise AssertionError(f"{what}: not within {timeout:g} s")
 
 
+def ready_to_start(c: Any, mission_id: int, timeout: float = 30.0) -> dict[str, Any]:
+    """Wait until the mission's pre-flight checklist lets it start (``startable``): a vehicle
+    that has just booted reports its pre-arm checks failing ("waiting for position estimate")
+    for its first 2 sim s, and an upload now takes less than that."""
+    return wait_until(
+        lambda: (p := c.get(f"/api/missions/{mission_id}/preflight").json())["startable"] and p,
+        timeout,
+        f"mission {mission_id}'s pre-flight checks",
+    )
+
+
 class Service:
     """The app served by uvicorn in a thread (its own event loop) on a free port."""
 

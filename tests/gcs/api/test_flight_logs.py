@@ -12,7 +12,7 @@ from pymavlink import mavutil
 
 from gcs.payload.retention import PRUNED, describe, human, prune_images, usage
 from gcs.store import Store
-from tests.gcs.api.helpers import small_scenario, wait_until
+from tests.gcs.api.helpers import ready_to_start, small_scenario, wait_until
 
 
 def test_a_flown_mission_leaves_a_tlog_that_pymavlink_reads(service, emulator, tmp_path):
@@ -27,6 +27,7 @@ def test_a_flown_mission_leaves_a_tlog_that_pymavlink_reads(service, emulator, t
         t0 = time.time()
         assert c.post(f"/api/missions/{mid}/upload", json={}).status_code == 202
         wait_until(lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 30, "up")
+        ready_to_start(c, mid)
         assert c.post(f"/api/missions/{mid}/start").status_code == 202, "start"
         wait_until(
             lambda: c.get(f"/api/missions/{mid}").json()["status"] == "completed", 90, "completed"

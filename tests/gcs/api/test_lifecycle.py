@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 from websockets.sync.client import connect
 
-from tests.gcs.api.helpers import TOKEN, small_scenario, wait_until
+from tests.gcs.api.helpers import TOKEN, ready_to_start, small_scenario, wait_until
 
 
 class Feed:
@@ -102,6 +102,7 @@ def test_mission_life_cycle_with_live_feed(fleet):
         r = c.post(f"/api/missions/{other}/upload", json={"assignments": {"uav9": 1}})
         assert r.status_code == 422 and r.json()["field"] == "assignments.uav9"
 
+        ready_to_start(c, mid)
         r = c.post(f"/api/missions/{mid}/start")
         assert r.status_code == 202 and r.json()["status"] == "flying"
         assert c.delete(f"/api/missions/{mid}").status_code == 409

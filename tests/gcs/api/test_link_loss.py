@@ -4,7 +4,7 @@ event log says so."""
 
 from __future__ import annotations
 
-from tests.gcs.api.helpers import small_scenario, wait_until
+from tests.gcs.api.helpers import ready_to_start, small_scenario, wait_until
 
 
 def test_mission_fails_when_a_vehicle_is_lost_in_flight(service, emulator):
@@ -16,6 +16,7 @@ def test_mission_fails_when_a_vehicle_is_lost_in_flight(service, emulator):
     mid = c.post("/api/missions", json={"scenario": small_scenario(1, size=80)}).json()["id"]
     assert c.post(f"/api/missions/{mid}/upload").status_code == 202
     wait_until(lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 30, "upload")
+    ready_to_start(c, mid)
     assert c.post(f"/api/missions/{mid}/start").status_code == 202
     wait_until(lambda: c.get(f"/api/missions/{mid}").json()["progress"] > 0, 30, "progress")
     proc.kill()

@@ -117,7 +117,7 @@ def camera_emulator(port: int, home, tmp_path, defects: int = 5):
 
 @pytest.mark.slow
 def test_a_camera_mission_through_the_api(service, tmp_path):
-    from tests.gcs.api.helpers import wait_until
+    from tests.gcs.api.helpers import ready_to_start, wait_until
     from tests.gcs.api.test_lifecycle import Feed
 
     svc = service()
@@ -137,6 +137,7 @@ def test_a_camera_mission_through_the_api(service, tmp_path):
             wait_until(
                 lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 30, "uploaded"
             )
+            ready_to_start(c, mid)
             assert c.post(f"/api/missions/{mid}/start").status_code == 202
             seen, partial = [], []  # (status, payload progress) while it flies; partial reports
 

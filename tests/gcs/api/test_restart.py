@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.gcs.api.helpers import AUTH, TOKEN, free_port, small_scenario, wait_until
+from tests.gcs.api.helpers import AUTH, TOKEN, free_port, ready_to_start, small_scenario, wait_until
 
 READY = "GCS ready: "
 
@@ -142,6 +142,7 @@ def test_kill_9_and_restart_keeps_everything(tmp_path, serve, emulator, fake_veh
         c.post(f"/api/missions/{fly}/upload", json={"assignments": {"uav1": 1}}).status_code == 202
     )
     wait_until(lambda: c.get(f"/api/missions/{fly}").json()["status"] == "uploaded", 30, "upload")
+    ready_to_start(c, fly)
     assert c.post(f"/api/missions/{fly}/start").status_code == 202
     wait_until(lambda: c.get(f"/api/missions/{fly}").json()["progress"] > 0, 30, "progress")
     stuck = c.post("/api/missions", json={"scenario": small_scenario(1)}).json()["id"]

@@ -14,7 +14,14 @@ from typing import Any
 
 import pytest
 
-from tests.gcs.api.helpers import HOME, Service, free_port, small_scenario, wait_until
+from tests.gcs.api.helpers import (
+    HOME,
+    Service,
+    free_port,
+    ready_to_start,
+    small_scenario,
+    wait_until,
+)
 from tests.gcs.api.test_lifecycle import Feed
 from tests.procs import start_emulator, stop
 
@@ -31,6 +38,7 @@ def fly(c: Any, body: dict[str, Any], timeout: float = 240.0) -> tuple[dict, lis
     mid = r.json()["id"]
     assert c.post(f"/api/missions/{mid}/upload").status_code == 202
     wait_until(lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 60, "upload")
+    ready_to_start(c, mid)
     r = c.post(f"/api/missions/{mid}/start")
     assert r.status_code == 202, r.text
     seen: list[str] = []
@@ -177,6 +185,7 @@ def test_the_operator_confirms_the_swap(service):
         assert r.status_code == 409 and "planned" in r.text, r.text  # nothing flies yet
         assert c.post(f"/api/missions/{mid}/upload").status_code == 202
         wait_until(lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 60, "up")
+        ready_to_start(c, mid)
         assert c.post(f"/api/missions/{mid}/start").status_code == 202
         r = c.post(f"/api/missions/{mid}/uavs/uav1/swapped")
         assert r.status_code == 409 and "uav1 is" in r.text, r.text  # in the air, not waiting
@@ -252,6 +261,7 @@ def test_a_mission_of_sorties_goes_on_after_a_restart(tmp_path):
         counts = [len(u["sorties"]) for u in r.json()["plan"]["uavs"]]
         assert c.post(f"/api/missions/{mid}/upload").status_code == 202
         wait_until(lambda: c.get(f"/api/missions/{mid}").json()["status"] == "uploaded", 60, "up")
+        ready_to_start(c, mid)
         assert c.post(f"/api/missions/{mid}/start").status_code == 202
 
         def second_sortie() -> bool:  # one UAV landed, swapped and flies again

@@ -13,7 +13,14 @@ import sys
 
 import pytest
 
-from tests.gcs.api.helpers import HOME, Service, free_port, small_scenario, wait_until
+from tests.gcs.api.helpers import (
+    HOME,
+    Service,
+    free_port,
+    ready_to_start,
+    small_scenario,
+    wait_until,
+)
 
 OPTIONS = {"camera": "boson640", "altitude": 20, "overlap": {"side": 0.3, "front": 0.3}}
 
@@ -26,6 +33,7 @@ def fly(c, name: str) -> int:
     assert c.post(f"/api/missions/{mid}/upload", json={}).status_code == 202
     status = lambda: c.get(f"/api/missions/{mid}").json()["status"]  # noqa: E731
     wait_until(lambda: status() == "uploaded", 30, "uploaded")
+    ready_to_start(c, mid)
     assert c.post(f"/api/missions/{mid}/start").status_code == 202, status()
     wait_until(lambda: status() == "completed", 120, "completed", every=0.3)
     done = lambda: [e for e in c.get(f"/api/events?mission_id={mid}").json()  # noqa: E731

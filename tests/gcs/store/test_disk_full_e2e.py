@@ -21,7 +21,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.gcs.api.helpers import HOME, small_scenario, wait_until
+from tests.gcs.api.helpers import HOME, ready_to_start, small_scenario, wait_until
 
 TOKEN = "test-token-0123456789"
 READY = "GCS ready: "
@@ -108,6 +108,7 @@ def test_a_full_disk_mid_flight_pauses_and_resumes(tmp_path):
             assert c.post(f"/api/missions/{mid}/upload", json={}).status_code == 202
             status = lambda: c.get(f"/api/missions/{mid}").json()["status"]  # noqa: E731
             wait_until(lambda: status() == "uploaded", 30, "uploaded")
+            ready_to_start(c, mid)
             assert c.post(f"/api/missions/{mid}/start").status_code == 202
             caps = lambda: c.get(f"/api/missions/{mid}/captures").json()  # noqa: E731
             wait_until(lambda: any(x["state"] == "downloaded" for x in caps()), 60, "a capture")
