@@ -129,6 +129,26 @@ def _wait(what: str, timeout: float, probe: Any, children: _Children) -> Any:
     raise LinkError(f"{what} not within {timeout:g} s")
 
 
+def _ready(client: httpx.Client, mid: int, children: _Children, timeout: float = 60.0) -> None:
+    """Wait for the mission's pre-flight checklist to let it start, as an operator waits for it
+    to go green: vehicles that have just booted fail their pre-arm checks for a few seconds
+    ("waiting for position estimate"), and an upload can be quicker than that."""
+    last: list[list[str]] = [[]]
+
+    def startable() -> bool:
+        checklist = _call(client, "GET", f"/api/missions/{mid}/preflight")
+        last[0] = checklist.get("failing") or []
+        return bool(checklist.get("startable"))
+
+    try:
+        _wait("the pre-flight checks", timeout, startable, children)
+    except LinkError:
+        raise LinkError(
+            f"mission {mid}: pre-flight checks still fail after {timeout:g} s: "
+            + "; ".join(last[0][:3])
+        ) from None
+
+
 def _overlap(text: str | None) -> dict[str, float] | None:
     """``--overlap SIDE,FRONT`` (or one number for both) as the API's overlap object."""
     if text is None:
@@ -239,6 +259,7 @@ def _up(args: argparse.Namespace) -> int:
 
             _wait("the upload", 120.0, uploaded, children)
             print(f"mission {mid} uploaded to {args.uavs} vehicles")
+            _ready(client, mid, children)
             _call(client, "POST", f"/api/missions/{mid}/start")
             print(f"mission {mid} started\nDashboard: {url}", flush=True)
             status = _follow(client, mid, args.timeout, children)
