@@ -29,6 +29,7 @@ with prefix sums, and the exact count of :func:`gcs.planning.items.item_count` i
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from typing import Any
 
@@ -324,18 +325,8 @@ class SortieCutter:
         # the time arc just before (tm) and just after (tp) each candidate: T(x_j) - T(x_i)
         tm = xs + self.Q[np.searchsorted(cum, xs, side="left")]
         tp = xs + self.Q[np.searchsorted(cum, xs, side="right")]
-        best = np.full(n, np.inf)
-        prev = np.full(n, -1)
-        best[0] = 0.0
-        for i in range(n - 1):  # forward relaxation, candidates in route order
-            if not np.isfinite(best[i]) or last[i] <= i:
-                continue
-            j = np.arange(i + 1, last[i] + 1)
-            cand = best[i] + w + d[i] + d[j] + tm[j] - tp[i]
-            better = cand < best[j] - 1e-9
-            best[j[better]] = cand[better]
-            prev[j[better]] = i
-        if not np.isfinite(best[-1]):
+        prev = _shortest_cut(w + d - tp, d + tm, last)
+        if prev[-1] < 0:
             return greedy
         path, j = [], n - 1
         while j > 0:
@@ -402,3 +393,26 @@ def finish_time(sorties: list[Sortie]) -> float:
 
 def within_limits(s: Sortie, profile: VehicleProfile, tol_s: float = 1e-6) -> bool:
     return s.duration_s <= profile.usable_s + tol_s and s.items <= profile.max_items
+
+
+def _shortest_cut(g: np.ndarray, c: np.ndarray, last: np.ndarray) -> list[int]:
+    """Shortest path over candidates 0..n-1 in route order, from 0 to n-1: an edge i -> j
+    (i < j <= ``last[i]``) costs ``g[i] + c[j]``. Returns each candidate's predecessor on its
+    shortest path (-1: unreachable). Candidate j takes the cheapest ``best[i] + g[i]`` among the
+    i whose reach covers it (a heap; an i whose reach ends before j never covers a later
+    candidate, so it is dropped for good): O(n log n), where relaxing every edge is O(n^2).
+    Ties go to the earliest i."""
+    heap: list[tuple[float, int]] = []
+    prev = [-1] * len(g)
+    best = 0.0  # best[j] of the candidate just settled
+    for j in range(len(g)):
+        if j > 0:
+            while heap and last[heap[0][1]] < j:
+                heapq.heappop(heap)
+            if not heap:
+                continue  # unreachable: nothing pushed for it
+            key, i = heap[0]
+            best, prev[j] = key + float(c[j]), i
+        if last[j] > j:
+            heapq.heappush(heap, (best + float(g[j]), j))
+    return prev

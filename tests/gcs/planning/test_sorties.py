@@ -224,3 +224,31 @@ def test_improved_cut_is_within_limits_and_not_slower_than_greedy():
     assert total(better) <= total(greedy) + 1e-9
     for s in cutter.sorties(0, 0.0, route.length):
         assert s.duration_s <= prof.usable_s + TOL and s.items <= prof.max_items
+
+
+@given(st.integers(2, 40), st.integers(0, 2**31 - 1))
+@settings(max_examples=200, deadline=None)
+def test_the_heap_shortest_cut_equals_relaxing_every_edge(n, seed):
+    """SortieCutter.improve's shortest path over cut candidates (a heap, O(n log n)) against
+    the plain O(n^2) relaxation of every edge i -> j <= last[i], on random costs and reaches."""
+    from gcs.planning.sorties import _shortest_cut
+
+    rng = np.random.default_rng(seed)
+    g, c = rng.uniform(0, 100, n), rng.uniform(0, 100, n)
+    last = np.array([min(n - 1, i + int(rng.integers(0, 6))) for i in range(n)])
+    best = np.full(n, np.inf)
+    best[0] = 0.0
+    for i in range(n - 1):
+        for j in range(i + 1, last[i] + 1):
+            best[j] = min(best[j], best[i] + g[i] + c[j])
+    prev = _shortest_cut(g, c, last)
+    for j in range(1, n):
+        assert (prev[j] >= 0) == bool(np.isfinite(best[j]))
+    # the path found costs the optimum
+    if prev[-1] >= 0:
+        cost, j = 0.0, n - 1
+        while j > 0:
+            i = prev[j]
+            assert i < j <= last[i]
+            cost, j = cost + g[i] + c[j], i
+        assert cost == pytest.approx(best[-1], rel=1e-12)
