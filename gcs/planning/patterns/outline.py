@@ -27,23 +27,27 @@ MIN_GAIN = 2  # vertices the outline must save to be worth using
 MAX_SPAN = 64  # vertices a chord may skip (bounds the scan: O(n * MAX_SPAN) chord tests)
 
 
-def _chord_ok(pts: np.ndarray, i: int, j: int, pocket: float, bulge: float) -> bool:
-    """True when the vertices strictly between i and j (cyclic, CCW ring) lie on the inner side
-    of chord i -> j within ``pocket`` m, at most ``bulge`` m outside, and project onto it."""
+def _farthest_chord(pts: np.ndarray, i: int, stop: int, pocket: float, bulge: float) -> int:
+    """The largest j in i+2..stop for which chord i -> j holds, else i + 1. A chord holds when
+    the vertices strictly between i and j (cyclic, CCW ring) lie on its inner side within
+    ``pocket`` m, at most ``bulge`` m outside, and project onto it. Every chord from i is tested
+    at once, as a (chords x vertices) array."""
     n = len(pts)
-    a, b = pts[i % n], pts[j % n]
-    d = b - a
-    ln = float(np.hypot(d[0], d[1]))
-    if ln < 1e-9:
-        return False
-    idx = np.arange(i + 1, j) % n
-    if len(idx) == 0:
-        return True
-    q = pts[idx] - a
-    inner = (d[0] * q[:, 1] - d[1] * q[:, 0]) / ln  # > 0: left of the chord, inside a CCW ring
-    t = (q @ d) / (ln * ln)
-    return bool((inner <= pocket).all() and (inner >= -bulge).all() and (t >= -1e-9).all()
-                and (t <= 1 + 1e-9).all())  # fmt: skip
+    js = np.arange(i + 2, stop + 1)
+    if len(js) == 0:
+        return i + 1
+    a = pts[i % n]
+    ks = np.arange(i + 1, js[-1])  # the vertices some chord passes over
+    q = pts[ks % n] - a
+    d = pts[js % n] - a
+    ln = np.hypot(d[:, 0], d[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = (d[:, :1] * q[None, :, 1] - d[:, 1:] * q[None, :, 0]) / ln[:, None]
+        t = (q[None, :, 0] * d[:, :1] + q[None, :, 1] * d[:, 1:]) / (ln * ln)[:, None]
+    bad = (inner > pocket) | (inner < -bulge) | (t < -1e-9) | (t > 1 + 1e-9)
+    ok = ~(bad & (ks[None, :] < js[:, None])).any(axis=1) & (ln >= 1e-9)
+    hit = np.nonzero(ok)[0]
+    return int(js[hit[-1]]) if len(hit) else i + 1
 
 
 def outer_outline(
@@ -73,10 +77,7 @@ def outer_outline(
     while i < s0 + n:
         # the farthest vertex a chord from i may reach (a reflex corner may fail where the
         # next tip passes: scan ahead, not only while it holds)
-        j = i + 1
-        for jj in range(i + 2, min(s0 + n, i + MAX_SPAN) + 1):
-            if _chord_ok(pts, i, jj, pocket, bulge):
-                j = jj
+        j = _farthest_chord(pts, i, min(s0 + n, i + MAX_SPAN), pocket, bulge)
         keep.append(j)
         i = j
     out = pts[np.asarray(keep[:-1]) % n]
