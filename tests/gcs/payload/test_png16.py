@@ -55,8 +55,18 @@ def test_the_emulators_png_reads_the_same_as_pillow_reads_it():
     assert np.allclose(img, kelvin, atol=1e-3)
 
 
-@pytest.mark.parametrize("kinds", [[0] * 37, [1] * 37, [2, 1, 0] * 12 + [2]])
-def test_none_sub_and_mixed_rows(kinds):
+UP_RUNS = [1, 2, 2, 2, 0, 2, 2, 1, 1, 2] * 3 + [2] * 7  # runs of Up rows after Sub and None
+
+
+@pytest.mark.parametrize(
+    "kinds", [[0] * 37, [1] * 37, [2] * 37, [2, 1, 0] * 12 + [2], UP_RUNS, [0] + [2] * 36]
+)
+@pytest.mark.parametrize("inflate", ["libdeflate", "zlib"])
+def test_none_sub_up_and_mixed_rows(kinds, inflate, monkeypatch):
+    from gcs.payload import png16
+
+    if inflate == "zlib":  # the fallback where the deflate package is not installed
+        monkeypatch.setattr(png16, "_deflate", None)
     data = _filtered(_scene(1), kinds)
     values, _ = read_grey16(data)
     assert np.array_equal(values, _scene(1)) and np.array_equal(_pillow(data), _scene(1))
@@ -89,6 +99,15 @@ def test_a_damaged_png_is_a_clear_error():
         load_image(bytes(bad))
     with pytest.raises(ImageError, match="cannot read"):
         load_image(b"not a png at all")
+    rows38 = np.vstack([_scene(1), _scene(1)[:1]])  # more image data than the header's rows
+    longer = _filtered(rows38, [0] * 38)
+    ihdr = longer.index(b"IHDR") + 4
+    hdr = bytearray(longer[ihdr : ihdr + 13])
+    hdr[4:8] = (37).to_bytes(4, "big")
+    bad = longer[:ihdr] + bytes(hdr) + zlib.crc32(b"IHDR" + hdr).to_bytes(4, "big")
+    bad += longer[ihdr + 17 :]
+    with pytest.raises(ImageError, match="bytes, not"):
+        load_image(bad)
 
 
 def test_the_panel_masks_histogram_is_numpys():
