@@ -32,6 +32,7 @@ from gcs.geo import LocalFrame
 from gcs.payload.detect import DetectParams, detect, panel_mask
 from gcs.payload.findings import ClassifyParams, build_findings
 from gcs.payload.georef import footprint, pixel_to_ground
+from gcs.payload.heap import keep_freed_blocks
 from gcs.payload.images import load_image
 from gcs.payload.inspected import inspected, regions_from_geojson
 from gcs.payload.register import save_mask
@@ -70,6 +71,7 @@ def analyse_image(
     """Footprint and detections of one image (CPU, blocking). ``row`` is the capture row
     (``lat``, ``lon`` deg, ``relative_alt`` m above home, ``q``). Returns ``{"footprint":
     ring, "analysis": {...}}``; each detection carries its ground ``lat``/``lon``."""
+    keep_freed_blocks()  # the next image reuses this one's pages (gcs.payload.heap)
     t0, c0 = time.perf_counter(), time.thread_time()
     image, meta = load_image(path)
     t1 = time.perf_counter()
@@ -241,6 +243,7 @@ def inspect_mission(
     from gcs.payload.modules import ScreenParams, footprints_local, screen
     from gcs.payload.register import register_mission
 
+    keep_freed_blocks()
     analysed = [r for r in rows if r.get("analysis") and r.get("lat") is not None]
     cams = cameras_of(analysed, default)
     usable = [r for r in analysed if r["system"] in cams]
