@@ -197,16 +197,23 @@ def background(
 
 def _box(a: np.ndarray, k: int) -> np.ndarray:
     """Mean over a k x k box (edges repeated), by shifted sums: several times faster than
-    ndimage.uniform_filter on float32 images."""
+    ndimage.uniform_filter on float32 images. The edge is padded by hand (np.pad's own cost
+    was a fifth of the whole); the sums are added in the same order as ever (same bits)."""
     if k <= 1:
         return a
     h, w = a.shape
-    p = np.pad(a, k // 2, mode="edge")
-    rows = p[:h].copy()
-    for i in range(1, k):
+    r = k // 2
+    p = np.empty((h + 2 * r, w + 2 * r), dtype=a.dtype)
+    p[r : r + h, r : r + w] = a
+    p[:r, r : r + w] = a[:1]
+    p[r + h :, r : r + w] = a[-1:]
+    p[:, :r] = p[:, r : r + 1]
+    p[:, r + w :] = p[:, r + w - 1 : r + w]
+    rows = p[:h] + p[1 : 1 + h]
+    for i in range(2, k):
         rows += p[i : i + h]
-    out = rows[:, :w].copy()
-    for j in range(1, k):
+    out = rows[:, :w] + rows[:, 1 : 1 + w]
+    for j in range(2, k):
         out += rows[:, j : j + w]
     out *= np.float32(1.0 / (k * k))
     return out
@@ -308,8 +315,13 @@ def detect(
     seeded[0] = False
     if not seeded.any():
         return []
-    vv, uu = np.nonzero(seeded[labels])
-    lab = labels[vv, uu]
+    # the pixels of the seeded components, in raster order: of the grown pixels only (a few
+    # per cent of the image), not a lookup of every label of the image
+    flat = np.flatnonzero(labels)
+    lab = labels.ravel()[flat]
+    sel = seeded[lab]
+    flat, lab = flat[sel], lab[sel]
+    vv, uu = np.divmod(flat, w)
     sm = smooth[vv, uu]
     peak = np.full(n + 1, -np.inf)
     np.maximum.at(peak, lab, sm)
@@ -318,16 +330,22 @@ def detect(
     edge[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
     grown = np.bincount(lab, minlength=n + 1)
     kept = np.bincount(lab[keep], minlength=n + 1)
+    nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
+    if len(nested):  # the grown components' boxes (ndimage.find_objects' slices, for these)
+        gv0, gu0 = np.full(n + 1, h), np.full(n + 1, w)
+        gv1, gu1 = np.zeros(n + 1, dtype=np.intp), np.zeros(n + 1, dtype=np.intp)
+        np.minimum.at(gv0, lab, vv)
+        np.minimum.at(gu0, lab, uu)
+        np.maximum.at(gv1, lab, vv + 1)
+        np.maximum.at(gu1, lab, uu + 1)
     vv, uu, lab = vv[keep], uu[keep], lab[keep]
     # a fainter defect joined to a hot one (a hot module next to a hot spot): what is left of
     # the component beyond the hot blob's rim is searched again, with its own peak
     n_first = n  # labels above are nested blobs
-    nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
     if len(nested):
-        objects = ndimage.find_objects(labels)
         extra_v, extra_u, extra_l, extra_p, extra_e = [], [], [], [], []
         for k in nested:
-            sl = objects[k - 1]
+            sl = (slice(int(gv0[k]), int(gv1[k])), slice(int(gu0[k]), int(gu1[k])))
             comp = labels[sl] == k
             core = np.zeros_like(comp)
             sel = lab == k
@@ -392,6 +410,7 @@ def detect(
     px_area = gsd_m * gsd_m if gsd_m else None
     local_max_px = params.local_max_m2 / px_area if px_area else params.local_max_px
     out = []
+    free = None
     for k in np.flatnonzero(seeded):
         area = cnt[k]
         if area < params.min_area_px:
@@ -409,8 +428,9 @@ def detect(
         if peak[k] < strong_t:  # faint: only a small blob warmer than its own surroundings,
             if area > local_max_px or edge[k]:  # whole in view (not a warm module's corner)
                 continue
-            local_dt = peak[k] - _ring_level(vv[lab == k], uu[lab == k], resid, mask & ~grow,
-                                             params)  # fmt: skip
+            if free is None:  # panel pixels not grown: the rings' (once, for all blobs)
+                free = mask & ~grow
+            local_dt = peak[k] - _ring_level(vv[lab == k], uu[lab == k], resid, free, params)
             if local_dt < local_t:
                 continue
         angle = math.degrees(theta[k])
