@@ -131,18 +131,25 @@ def locate(
     rel_alt, q = float(capture["relative_alt"]), capture["q"]
     fr = frame or LocalFrame.around([lon], [lat])
     cx, cy = camera.width_px / 2, camera.height_px / 2
-    out = []
+    # per detection 7 pixels: centroid, +1 px in u and in v (the pixel's ground area), and
+    # the 4 corners of the equivalent rectangle; all of a capture's put on the ground at once
+    # (one pose, one Jacobian of the frame: per detection they cost 10 ms on a cluttered image)
+    pts = []
     for d in dets:
         th = math.radians(d.orientation_deg)
         e1 = np.array([math.cos(th), math.sin(th)]) * d.major_px / 2
         e2 = np.array([-math.sin(th), math.cos(th)]) * d.minor_px / 2
         c = np.array([d.u, d.v])
         one_u, one_v = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-        pts = np.array([c, c + one_u, c + one_v, c - e1 - e2, c + e1 - e2, c + e1 + e2,
-                        c - e1 + e2])  # fmt: skip
-        glat, glon = pixel_to_ground(camera, q, lat, lon, rel_alt, pts[:, 0], pts[:, 1],
-                                     frame=fr)  # fmt: skip
-        xy = fr.points_to_local(np.column_stack([glon, glat]))
+        pts.append([c, c + one_u, c + one_v, c - e1 - e2, c + e1 - e2, c + e1 + e2,
+                    c - e1 + e2])  # fmt: skip
+    uv = np.asarray(pts).reshape(-1, 2)
+    glat_all, glon_all = pixel_to_ground(camera, q, lat, lon, rel_alt, uv[:, 0], uv[:, 1],
+                                         frame=fr)  # fmt: skip
+    xy_all = fr.points_to_local(np.column_stack([glon_all, glat_all]))
+    out = []
+    for k, d in enumerate(dets):
+        glat, glon, xy = glat_all[7 * k : 7 * k + 7], glon_all[7 * k : 7 * k + 7], xy_all[7 * k :]
         du, dv = xy[1] - xy[0], xy[2] - xy[0]
         px_m2 = abs(du[0] * dv[1] - du[1] * dv[0])
         ring = [(float(a), float(b)) for a, b in zip(glon[3:], glat[3:], strict=True)]
