@@ -32,7 +32,7 @@ import functools
 import itertools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,9 +58,15 @@ class RegisterParams:
     # cover 4x more 0.05 m cells than at 20 m, and the FFTs grew with them (20 ms per image on
     # the full West Kingsmill flight); at 0.1 m the correction of a true-GPS flight is
     # 0.006 m median (0.003 at 0.05 m), the findings' error 0.011 m (0.009)
+    # ... and 0.05 m cells from every 2nd pixel (fit_cells 4) where the images' median ground
+    # sample distance is at most fine_gsd_m (below ~25 m with the Boson 640): with 0.1 m cells
+    # bench_findings' 20 m flight had a registration error max of 0.054 m (0.047 at 0.05 m),
+    # and there the footprints are small enough for the finer FFTs (auto_cell False: as set)
     fine_res: float = 0.1
     fine_m: float = 0.6  # half-width of the fine search around the coarse shift
     step_px: int = 3  # pixel sampling of the observation
+    auto_cell: bool = True
+    fine_gsd_m: float = 0.022
     weight: float = 25.0  # Viterbi emission = weight x score
     drift_m_s: float = 0.05  # how fast the GPS bias may wander (m/s), at least one cell a step
     prior_sigma_m: float = 3.0  # the first image's shift: zero-mean with this sigma
@@ -72,6 +78,28 @@ class RegisterParams:
     min_information: float = 0.5  # score curvature (1/m^2) below which a view fixes nothing
     neighbour_weight: float = 0.3  # ... at this weight relative to its own
     neighbour_s: float = 8.0  # ... decaying over this many seconds between the captures
+
+    def for_gsd(self, gsd_m: float | None) -> RegisterParams:
+        """These settings for images of ground sample distance ``gsd_m`` (m/px, the median of
+        a mission's): the 0.05 m cells at or below ``fine_gsd_m``, else as they are."""
+        if not self.auto_cell or gsd_m is None or not gsd_m <= self.fine_gsd_m:
+            return self
+        return replace(self, fine_res=0.05, step_px=2, fit_cells=4)
+
+
+def median_gsd(rows: Sequence[Mapping[str, Any]], cameras: Mapping[Any, Camera]) -> float | None:
+    """The median ground sample distance (m/px) of analysed capture rows: each analysis's
+    ``gsd_m``, else the camera's at the row's height; None without any."""
+    out = []
+    for r in rows:
+        g = (r.get("analysis") or {}).get("gsd_m")
+        cam = cameras.get(r.get("system"))
+        if g is None and cam is not None:  # nadir, at the reported height
+            with contextlib.suppress(KeyError, TypeError, ValueError):
+                g = float(r["relative_alt"]) / cam.focal_px
+        if isinstance(g, int | float) and math.isfinite(g) and g > 0:
+            out.append(float(g))
+    return float(np.median(out)) if out else None
 
 
 @dataclass
@@ -358,7 +386,9 @@ def register_mission(
 ) -> dict[Any, Registration]:
     """Capture id -> :class:`Registration` for analysed capture rows (``id``, ``system``,
     ``lat``, ``lon``, ``relative_alt``, ``q``, ``file_path``, ``time_boot_ms``). ``images``:
-    kelvin arrays by capture id, else each row's file is read."""
+    kelvin arrays by capture id, else each row's file is read. The fine cell follows the
+    images' ground sample distance (:meth:`RegisterParams.for_gsd`)."""
+    params = params.for_gsd(median_gsd(rows, cameras))
     lr = LayoutRaster(layout, params.fine_res)
     fr = layout.frame
     per_vehicle: dict[Any, list[tuple]] = {}

@@ -115,3 +115,19 @@ def test_the_layout_raster_puts_each_module_where_it_is():
     assert np.all(np.abs(bias) < 0.1 * res), bias / res
     assert np.max(np.abs(errs)) < res, np.max(np.abs(errs)) / res
     assert 0.95 < np.mean(areas) < 1.1
+
+
+def test_the_cell_follows_the_ground_sample_distance():
+    from gcs.payload.register import RegisterParams, median_gsd
+
+    p = RegisterParams()
+    assert (p.fine_res, p.step_px, p.fit_cells) == (0.1, 3, 2)  # 30-40 m: 0.026-0.035 m/px
+    low = p.for_gsd(20.0 / CAMERA.focal_px)  # 20 m: 0.018 m/px
+    assert (low.fine_res, low.step_px, low.fit_cells) == (0.05, 2, 4)
+    assert p.for_gsd(0.03) == p and p.for_gsd(None) == p
+    assert RegisterParams(auto_cell=False).for_gsd(0.018).fine_res == 0.1
+    rows = [{"system": 1, "relative_alt": 20.0, "analysis": {}},
+            {"system": 1, "relative_alt": 99.0, "analysis": {"gsd_m": 0.02}},
+            {"system": 1, "relative_alt": 99.0, "analysis": {"gsd_m": 0.03}}]  # fmt: skip
+    assert median_gsd(rows, {1: CAMERA}) == 0.02
+    assert median_gsd([], {1: CAMERA}) is None
