@@ -148,12 +148,15 @@ def background(
     # tile's level is as well known from 64 panel pixels as from 256, at a quarter of the sort)
     s = 2 if b % 2 == 0 and b >= 8 else 1
     bs = b // s
-    img = np.zeros((ny * bs, nx * bs), dtype=np.float32)
-    sub = image_k[::s, ::s]
-    img[: sub.shape[0], : sub.shape[1]] = sub
-    msk = np.zeros((ny * bs, nx * bs), dtype=bool)
-    msk[: sub.shape[0], : sub.shape[1]] = mask[::s, ::s]
-    tiles = img.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
+    sub, msk = image_k[::s, ::s], mask[::s, ::s]
+    if sub.shape != (ny * bs, nx * bs):  # tiles cut by the border: padded (as not panel)
+        img = np.zeros((ny * bs, nx * bs), dtype=np.float32)
+        img[: sub.shape[0], : sub.shape[1]] = sub
+        pad = np.zeros((ny * bs, nx * bs), dtype=bool)
+        pad[: sub.shape[0], : sub.shape[1]] = msk
+        sub, msk = img, pad
+    # (the strided views split into tiles as they are: one copy each, by the last reshape)
+    tiles = sub.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
     tmask = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
     first = _block_medians(tiles, tmask, int(params.block_min_fraction * bs * bs))
     good = np.isfinite(first)
@@ -171,7 +174,7 @@ def background(
     # each distinct window's median once (a third of them at 640 x 512), then spread out
     uy, iy = np.unique(iy, return_inverse=True)
     ux, ix = np.unique(ix, return_inverse=True)
-    win = win[uy][:, ux].reshape(len(uy), len(ux), wy * wx)
+    win = win[np.ix_(uy, ux)].reshape(len(uy), len(ux), wy * wx)
     second = _block_medians(win, np.isfinite(win), 1)[iy][:, ix]
     holes = ~np.isfinite(second)
     if holes.any():  # no panel tile within a window: nearest tile that has one
@@ -289,7 +292,7 @@ def detect(
     if mask.sum() < params.min_area_px:
         return []
     bg = background(image_k, mask, gsd_m=gsd_m, params=params)
-    resid = np.where(mask, image_k - bg, np.float32(0.0))
+    resid = np.subtract(image_k, bg, out=np.zeros_like(bg), where=mask)  # 0 off the panel
     smooth = _box(resid, params.smooth_px)
     # the robust levels from every st-th pixel of every st-th row: ~20,000 panel pixels of a
     # 640 x 512 image are plenty for a median, and four medians of all of them cost 3 ms

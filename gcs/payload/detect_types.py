@@ -4,7 +4,8 @@ at the top-left pixel's corner) and kelvin."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+import copy
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 __all__ = ["DetectParams", "Detection"]
@@ -73,8 +74,11 @@ class Detection:
 
     def to_dict(self) -> dict[str, Any]:
         """The detection as stored in a capture's analysis (JSON)."""
-        d = asdict(self)
+        # field by field (dataclasses.asdict deep-copies recursively: 0.3 ms per detection,
+        # a detection per glint on a cluttered image); the same dict
+        d = {f.name: getattr(self, f.name) for f in _FIELDS}
         d["bbox"] = list(self.bbox)
+        d["extra"] = copy.deepcopy(self.extra)
         return d
 
     @classmethod
@@ -85,3 +89,6 @@ class Detection:
         args["bbox"] = tuple(int(x) for x in args["bbox"])
         args.setdefault("box_fill", min(float(args.get("fill", 1.0)), 1.0))
         return cls(**args)
+
+
+_FIELDS = fields(Detection)
