@@ -148,12 +148,15 @@ def background(
     # tile's level is as well known from 64 panel pixels as from 256, at a quarter of the sort)
     s = 2 if b % 2 == 0 and b >= 8 else 1
     bs = b // s
-    img = np.zeros((ny * bs, nx * bs), dtype=np.float32)
-    sub = image_k[::s, ::s]
-    img[: sub.shape[0], : sub.shape[1]] = sub
-    msk = np.zeros((ny * bs, nx * bs), dtype=bool)
-    msk[: sub.shape[0], : sub.shape[1]] = mask[::s, ::s]
-    tiles = img.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
+    sub, msk = image_k[::s, ::s], mask[::s, ::s]
+    if sub.shape != (ny * bs, nx * bs):  # tiles cut by the border: padded (as not panel)
+        img = np.zeros((ny * bs, nx * bs), dtype=np.float32)
+        img[: sub.shape[0], : sub.shape[1]] = sub
+        pad = np.zeros((ny * bs, nx * bs), dtype=bool)
+        pad[: sub.shape[0], : sub.shape[1]] = msk
+        sub, msk = img, pad
+    # (the strided views split into tiles as they are: one copy each, by the last reshape)
+    tiles = sub.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
     tmask = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
     first = _block_medians(tiles, tmask, int(params.block_min_fraction * bs * bs))
     good = np.isfinite(first)
@@ -171,7 +174,7 @@ def background(
     # each distinct window's median once (a third of them at 640 x 512), then spread out
     uy, iy = np.unique(iy, return_inverse=True)
     ux, ix = np.unique(ix, return_inverse=True)
-    win = win[uy][:, ux].reshape(len(uy), len(ux), wy * wx)
+    win = win[np.ix_(uy, ux)].reshape(len(uy), len(ux), wy * wx)
     second = _block_medians(win, np.isfinite(win), 1)[iy][:, ix]
     holes = ~np.isfinite(second)
     if holes.any():  # no panel tile within a window: nearest tile that has one
@@ -197,16 +200,23 @@ def background(
 
 def _box(a: np.ndarray, k: int) -> np.ndarray:
     """Mean over a k x k box (edges repeated), by shifted sums: several times faster than
-    ndimage.uniform_filter on float32 images."""
+    ndimage.uniform_filter on float32 images. The edge is padded by hand (np.pad's own cost
+    was a fifth of the whole); the sums are added in the same order as ever (same bits)."""
     if k <= 1:
         return a
     h, w = a.shape
-    p = np.pad(a, k // 2, mode="edge")
-    rows = p[:h].copy()
-    for i in range(1, k):
+    r = k // 2
+    p = np.empty((h + 2 * r, w + 2 * r), dtype=a.dtype)
+    p[r : r + h, r : r + w] = a
+    p[:r, r : r + w] = a[:1]
+    p[r + h :, r : r + w] = a[-1:]
+    p[:, :r] = p[:, r : r + 1]
+    p[:, r + w :] = p[:, r + w - 1 : r + w]
+    rows = p[:h] + p[1 : 1 + h]
+    for i in range(2, k):
         rows += p[i : i + h]
-    out = rows[:, :w].copy()
-    for j in range(1, k):
+    out = rows[:, :w] + rows[:, 1 : 1 + w]
+    for j in range(2, k):
         out += rows[:, j : j + w]
     out *= np.float32(1.0 / (k * k))
     return out
@@ -282,7 +292,7 @@ def detect(
     if mask.sum() < params.min_area_px:
         return []
     bg = background(image_k, mask, gsd_m=gsd_m, params=params)
-    resid = np.where(mask, image_k - bg, np.float32(0.0))
+    resid = np.subtract(image_k, bg, out=np.zeros_like(bg), where=mask)  # 0 off the panel
     smooth = _box(resid, params.smooth_px)
     # the robust levels from every st-th pixel of every st-th row: ~20,000 panel pixels of a
     # 640 x 512 image are plenty for a median, and four medians of all of them cost 3 ms
@@ -308,8 +318,13 @@ def detect(
     seeded[0] = False
     if not seeded.any():
         return []
-    vv, uu = np.nonzero(seeded[labels])
-    lab = labels[vv, uu]
+    # the pixels of the seeded components, in raster order: of the grown pixels only (a few
+    # per cent of the image), not a lookup of every label of the image
+    flat = np.flatnonzero(labels)
+    lab = labels.ravel()[flat]
+    sel = seeded[lab]
+    flat, lab = flat[sel], lab[sel]
+    vv, uu = np.divmod(flat, w)
     sm = smooth[vv, uu]
     peak = np.full(n + 1, -np.inf)
     np.maximum.at(peak, lab, sm)
@@ -318,16 +333,22 @@ def detect(
     edge[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
     grown = np.bincount(lab, minlength=n + 1)
     kept = np.bincount(lab[keep], minlength=n + 1)
+    nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
+    if len(nested):  # the grown components' boxes (ndimage.find_objects' slices, for these)
+        gv0, gu0 = np.full(n + 1, h), np.full(n + 1, w)
+        gv1, gu1 = np.zeros(n + 1, dtype=np.intp), np.zeros(n + 1, dtype=np.intp)
+        np.minimum.at(gv0, lab, vv)
+        np.minimum.at(gu0, lab, uu)
+        np.maximum.at(gv1, lab, vv + 1)
+        np.maximum.at(gu1, lab, uu + 1)
     vv, uu, lab = vv[keep], uu[keep], lab[keep]
     # a fainter defect joined to a hot one (a hot module next to a hot spot): what is left of
     # the component beyond the hot blob's rim is searched again, with its own peak
     n_first = n  # labels above are nested blobs
-    nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
     if len(nested):
-        objects = ndimage.find_objects(labels)
         extra_v, extra_u, extra_l, extra_p, extra_e = [], [], [], [], []
         for k in nested:
-            sl = objects[k - 1]
+            sl = (slice(int(gv0[k]), int(gv1[k])), slice(int(gu0[k]), int(gu1[k])))
             comp = labels[sl] == k
             core = np.zeros_like(comp)
             sel = lab == k
@@ -392,6 +413,7 @@ def detect(
     px_area = gsd_m * gsd_m if gsd_m else None
     local_max_px = params.local_max_m2 / px_area if px_area else params.local_max_px
     out = []
+    free = None
     for k in np.flatnonzero(seeded):
         area = cnt[k]
         if area < params.min_area_px:
@@ -409,8 +431,9 @@ def detect(
         if peak[k] < strong_t:  # faint: only a small blob warmer than its own surroundings,
             if area > local_max_px or edge[k]:  # whole in view (not a warm module's corner)
                 continue
-            local_dt = peak[k] - _ring_level(vv[lab == k], uu[lab == k], resid, mask & ~grow,
-                                             params)  # fmt: skip
+            if free is None:  # panel pixels not grown: the rings' (once, for all blobs)
+                free = mask & ~grow
+            local_dt = peak[k] - _ring_level(vv[lab == k], uu[lab == k], resid, free, params)
             if local_dt < local_t:
                 continue
         angle = math.degrees(theta[k])
