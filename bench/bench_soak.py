@@ -54,8 +54,8 @@ def free(kind: int) -> int:
 class Service:
     """``gcs serve`` on fixed ports and data dir, restartable after a kill -9."""
 
-    def __init__(self, data: Path, extra: list[str]):
-        self.data, self.extra = data, extra
+    def __init__(self, data: Path, extra: list[str], log: Path | None = None):
+        self.data, self.extra, self.log = data, extra, log
         self.http, self.link = free(socket.SOCK_STREAM), free(socket.SOCK_DGRAM)
         self.base = f"http://127.0.0.1:{self.http}"
         self.proc: subprocess.Popen | None = None
@@ -78,7 +78,15 @@ class Service:
         for line in self.proc.stdout:  # type: ignore[union-attr]
             if READY in line or time.monotonic() > end:
                 break
-        threading.Thread(target=lambda: [None for _ in self.proc.stdout], daemon=True).start()  # type: ignore[union-attr]
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self) -> None:
+        """The service's output: read (it must not block on a full pipe), kept with --keep."""
+        out = self.log.open("a") if self.log is not None else None
+        for line in self.proc.stdout:  # type: ignore[union-attr]
+            if out is not None:
+                out.write(line)
+                out.flush()
 
     def kill9(self) -> None:
         assert self.proc is not None
@@ -283,14 +291,20 @@ def main() -> int:
     ap.add_argument("--no-kill", action="store_true", help="no kill -9 and restart")
     ap.add_argument("--ws-clients", type=int, default=4)
     ap.add_argument("--signing", action="store_true", help="MAVLink signing required")
+    ap.add_argument(
+        "--keep",
+        action="store_true",
+        help="keep the data dir (and the service's output in serve.log there)",
+    )
     a = ap.parse_args()
+    keep = a.keep
     data = Path(tempfile.mkdtemp(prefix="soak-"))
     extra, sim_extra = [], []
     if a.signing:
         key = data.parent / f"{data.name}.key"
         key.write_text(bytes(range(3, 35)).hex())
         extra, sim_extra = ["--signing-key-file", str(key)], ["--signing-key-file", str(key)]
-    svc = Service(data, extra)
+    svc = Service(data, extra, data / "serve.log" if keep else None)
     svc.start()
     sim = subprocess.Popen(
         [sys.executable, "-m", "sim_vehicle", "--count", str(a.vehicles), "--speedup",
@@ -375,8 +389,11 @@ def main() -> int:
     if first and last:
         print(f"soak: RSS {first[1]:.0f} -> {last[1]:.0f} MB, open files {first[2]} -> {last[2]}, "
               f"WS cycles {last[3]}, completed {last[7]}, failed {last[8]}")  # fmt: skip
-    shutil.rmtree(data, ignore_errors=True)  # the temp data dir (and the key beside it)
-    (data.parent / f"{data.name}.key").unlink(missing_ok=True)
+    if keep:
+        print(f"soak: data dir kept: {data}")
+    else:
+        shutil.rmtree(data, ignore_errors=True)  # the temp data dir (and the key beside it)
+        (data.parent / f"{data.name}.key").unlink(missing_ok=True)
     return 1 if lost else 0
 
 
