@@ -51,6 +51,7 @@ class VehicleState:
     current_item: int = 0
     total_items: int = 0
     mission_state: str = "UNKNOWN"
+    mission_seen: bool = False  # a MISSION_CURRENT came: current_item, mission_state are its
     items_reached: list[int] = field(default_factory=list)
     statustext: list[str] = field(default_factory=list)  # the last few, e.g. pre-arm reasons
     last_update: float = 0.0
@@ -87,6 +88,7 @@ class VehicleState:
             self.landed = LANDED.get(msg.landed_state, "UNDEFINED")
         elif kind == "MISSION_CURRENT":
             self.current_item, self.total_items = msg.seq, msg.total
+            self.mission_seen = True
             state = mavlink.enums["MISSION_STATE"].get(msg.mission_state)
             name = state.name.removeprefix("MISSION_STATE_") if state else "UNKNOWN"
             if name == "COMPLETE" and self.mission_state not in ("COMPLETE", "UNKNOWN"):

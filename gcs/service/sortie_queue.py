@@ -31,7 +31,8 @@ STATES = ("ready", "uploading", "flying", "waiting", "done", "lost")
 class Telemetry:
     """One look at a vehicle: ``alive`` (its link), ``armed``, ``home_dist_m`` (horizontal,
     None without a position), ``battery_pct`` (None unknown), ``current_item`` (MISSION_CURRENT
-    seq), ``mission_state`` (``ACTIVE``, ``COMPLETE``, ...)."""
+    seq), ``mission_state`` (``ACTIVE``, ``COMPLETE``, ...), ``mission_known`` (a MISSION_CURRENT
+    was heard: ``current_item`` and ``mission_state`` are the vehicle's, not defaults)."""
 
     alive: bool
     armed: bool
@@ -39,6 +40,7 @@ class Telemetry:
     battery_pct: float | None
     current_item: int
     mission_state: str = "UNKNOWN"
+    mission_known: bool = True
 
 
 def reached_waypoints(seqs: Sequence[int], max_item: int, complete: bool = False) -> int:
@@ -86,7 +88,7 @@ class UAVQueue:
     launch: Point | None = None  # where it stood at its last start: it lands there (RTL)
     resumed: bool = False  # restored after a restart: it may have landed while unobserved
     _silent_since: float | None = None
-    _unplaced_since: float | None = None  # disarmed and without a position since
+    _unplaced_since: float | None = None  # disarmed, without a position (or mission state) since
     _geo: Any = field(default=None, repr=False, compare=False)  # to_dict's waypoints, cached
 
     def __post_init__(self) -> None:
@@ -130,13 +132,17 @@ class UAVQueue:
             return None
         if not self.armed_seen:
             return None  # not off the ground yet
-        if self.resumed:  # landed while nobody looked: its current item says how far it came
-            self.max_item = max(self.max_item, t.current_item)
-        if t.home_dist_m is None:  # disarmed, no position yet (a restart hears a HEARTBEAT
-            # first): wait for one, as long as for a silent link
+        # Disarmed. A restart hears the HEARTBEAT and the positions before the vehicle's
+        # MISSION_CURRENT (1 Hz): judged before it, a sortie flown to its end while nobody
+        # looked came back "early, 0 waypoints reached" and was queued to fly again. Wait for
+        # what is missing (a position; after a restart, the mission's state too), as long as
+        # for a silent link
+        if t.home_dist_m is None or (self.resumed and not t.mission_known):
             self._unplaced_since = now if self._unplaced_since is None else self._unplaced_since
             if now - self._unplaced_since < self.grace_s:
                 return None
+        if self.resumed:  # landed while nobody looked: its current item says how far it came
+            self.max_item = max(self.max_item, t.current_item)
         if t.home_dist_m is None or t.home_dist_m > HOME_RADIUS_M:
             where = "at an unknown place" if t.home_dist_m is None else f"{t.home_dist_m:.0f} m"
             self.lose(f"disarmed away from home ({where} from its launch point)")

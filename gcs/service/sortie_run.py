@@ -151,14 +151,15 @@ class SortieRun(MissionRun):
         st = self.monitor.states.get(system)
         alive = self.network.is_alive(system)
         if st is None:
-            return Telemetry(alive, False, None, None, 0)
+            return Telemetry(alive, False, None, None, 0, "UNKNOWN", False)
         dist = None
         if st.lat is not None and st.lon is not None:
             q = self.queues[uav]
             dist = math.dist(self._where(uav) or q.home, q.launch or q.home)
         pct = None if st.battery_pct is None or st.battery_pct < 0 else float(st.battery_pct)
+        known = bool(getattr(st, "mission_seen", True))  # a MISSION_CURRENT since we started
         return Telemetry(alive, bool(st.armed), dist, pct, int(st.current_item or 0),
-                         str(st.mission_state))  # fmt: skip
+                         str(st.mission_state), known)  # fmt: skip
 
     def _where(self, uav: str) -> tuple[float, float] | None:
         """The vehicle's reported position (local m), or None before it has one."""

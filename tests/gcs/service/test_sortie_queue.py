@@ -193,3 +193,26 @@ def test_a_landing_without_a_position_waits_for_one_within_the_grace():
     assert q2.observe(tel(armed=False, item=4, home=None), 2.0) is None
     assert q2.observe(tel(armed=False, item=4, home=None), 7.5) == "lost"
     assert "unknown place" in q2.reason
+
+
+def test_a_landing_seen_after_a_restart_waits_for_the_mission_state():
+    """After a restart the positions come before the vehicle's first MISSION_CURRENT (1 Hz):
+    a sortie flown to its end while the service was down is judged by the vehicle's mission
+    state, not by the defaults before it (item 0: "came back early, 0 waypoints reached",
+    queued again, the mission waiting for a swap for ever: the soak's kill -9)."""
+    q = UAVQueue("uav1", (0.0, 0.0), [S1], grace_s=5.0)
+    q.begin()
+    q.started(SEQS)
+    r = UAVQueue.from_dict(q.to_dict(), grace_s=5.0)
+    unknown = Telemetry(True, False, 0.5, 60.0, 0, "UNKNOWN", mission_known=False)
+    assert r.observe(unknown, 10.0) is None and r.state == "flying"
+    assert r.observe(unknown, 14.0) is None
+    assert r.observe(tel(armed=False, item=7, home=0.5, state="COMPLETE"), 14.5) == "complete"
+    assert r.pending == [] and mission_status([r]) == ("completed", None)
+    # never heard within the grace: judged on what is known (the rest flown again)
+    r2 = UAVQueue.from_dict(q.to_dict(), grace_s=5.0)
+    assert r2.observe(unknown, 10.0) is None
+    assert r2.observe(unknown, 15.5) == "early" and r2.pending == [S1]
+    # a flight the service saw take off needs no MISSION_CURRENT to be judged
+    q.observe(tel(item=4), 1.0)
+    assert q.observe(Telemetry(True, False, 0.5, 60.0, 4, mission_known=False), 2.0) == "early"
