@@ -23,6 +23,7 @@ from gcs.comms.mission import (
     mission_type_name,
 )
 from gcs.comms.params import REAL32, ParamList, ParamRead, ParamSet, ParamValue
+from gcs.comms.streams import stream_requests
 from gcs.errors import ProtocolError, VehicleTimeout
 
 if TYPE_CHECKING:
@@ -212,32 +213,37 @@ class Vehicle:
         return await self.run(m)
 
     # -- discovery --------------------------------------------------------------------------
+    async def _ask(self, command: int, *params: float) -> None:
+        """A discovery command: quick, and once more patiently if nothing came back. A timeout
+        is a busy link (a service just restarted hears 50 vehicles at once and answers late),
+        not a refusal: taken for one, it sent every vehicle's telemetry to the fallback."""
+        try:
+            await self.command(command, *params, timeout=0.5, retries=2)
+        except VehicleTimeout:
+            await self.command(command, *params, timeout=1.5, retries=3)
+
     async def discover(self, rates: dict[int, float]) -> None:
         """Ask for AUTOPILOT_VERSION (MAV_CMD_REQUEST_MESSAGE, else the older
         REQUEST_AUTOPILOT_CAPABILITIES) and set telemetry rates with SET_MESSAGE_INTERVAL,
-        falling back to REQUEST_DATA_STREAM when the vehicle does not support it."""
-        quick = {"timeout": 0.5, "retries": 2}
+        falling back to REQUEST_DATA_STREAM per stream group (:mod:`gcs.comms.streams`) when
+        the vehicle refuses it or never answers it."""
         try:
-            await self.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 148, **quick)
+            await self._ask(mavlink.MAV_CMD_REQUEST_MESSAGE, 148)
         except (ProtocolError, VehicleTimeout):
             try:
-                await self.command(mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, **quick)
+                await self._ask(mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
             except (ProtocolError, VehicleTimeout):
                 self.network.emit("capabilities_unknown", self.system, "no AUTOPILOT_VERSION")
         fallback = False
         for msg_id, hz in rates.items():
             try:
-                await self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz, **quick)
+                await self._ask(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
             except (ProtocolError, VehicleTimeout):
                 fallback = True
                 break
         if fallback:
-            fastest = max(rates.values(), default=1.0)
-            self.send(
-                mavlink.MAVLink_request_data_stream_message(
-                    self.system, self.component, mavlink.MAV_DATA_STREAM_ALL, int(fastest), 1
-                )
-            )
+            for msg in stream_requests(self.system, self.component, rates):
+                self.send(msg)
         self.network.emit(
             "discovered", self.system, "REQUEST_DATA_STREAM" if fallback else "SET_MESSAGE_INTERVAL"
         )
