@@ -107,3 +107,73 @@ def test_a_sortie_that_ended_while_the_service_was_down_is_complete(tmp_path, se
         assert "mission_tracking_resumed" in kinds and kinds[-1] == "mission_completed"
     finally:
         stop(proc)
+
+
+def cut_transfer(port: int, system: int, count: int = 7) -> int:
+    """Play the killed service's half of a mission upload on its link port, with its ids
+    (255/190): MISSION_COUNT, the vehicle's first request answered, then silence, as a
+    kill -9 leaves it. Returns the seq the vehicle asks for next (it keeps asking)."""
+    codec = new_codec(255, 190)
+    item = mavlink.MAVLink_mission_item_int_message(
+        system, 1, 0, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_NAV_WAYPOINT, 0, 1,
+        0, 0, 0, 0, int(HOME[0] * 1e7), int(HOME[1] * 1e7), 0.0, 0,
+    )  # fmt: skip
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", port))
+        sock.settimeout(0.2)
+        end, vehicle, asked = time.monotonic() + 30, None, []
+        while time.monotonic() < end and len(asked) < 2:
+            try:
+                data, addr = sock.recvfrom(65536)
+            except TimeoutError:
+                continue
+            if vehicle is None:  # its address known: the count
+                vehicle = addr
+                count_msg = mavlink.MAVLink_mission_count_message(system, 1, count, 0)
+                sock.sendto(count_msg.pack(codec), vehicle)
+            for msg in codec.parse_buffer(data) or []:
+                if msg.get_type() == "MISSION_REQUEST_INT" and msg.mission_type == 0:
+                    asked.append(msg.seq)
+                    if msg.seq == 0:
+                        sock.sendto(item.pack(codec), vehicle)
+    assert asked[:2] == [0, 1], asked
+    return asked[-1]
+
+
+def test_an_upload_cut_half_way_by_the_kill_is_uploaded_again_and_flown(tmp_path, serve):
+    """Kill -9 right after an upload was accepted, the vehicle left half way through a
+    transfer with the killed service's ids (played here on the link port: count, one item,
+    silence; the vehicle keeps asking for the next one), start again: the interrupted
+    mission is failed ("interrupted by a restart") or uploaded, an upload again goes through
+    (the vehicle takes the new count from the same ids: no DENIED, its stale requests are
+    answered or ignored), and the mission flies to completed."""
+    data, link = tmp_path / "data", free_port(socket.SOCK_DGRAM)
+    s = serve(data, link)
+    proc = start_emulator(link, 1, HOME, "ardupilot", 40.0)
+    try:
+        c = s.client
+        wait_until(lambda: len(c.get("/api/vehicles").json()) == 1, 30, "the vehicle")
+        mid = c.post("/api/missions", json={"scenario": small_scenario(1)}).json()["id"]
+        assert c.post(f"/api/missions/{mid}/upload").status_code == 202
+        assert s.stop(signal.SIGKILL) == -signal.SIGKILL
+        assert cut_transfer(link, system=1) == 1  # the vehicle waits for item 1
+
+        s2 = serve(data, link)
+        c = s2.client
+        m = mission(c, mid)
+        assert m["status"] in ("failed", "uploaded"), m
+        if m["status"] == "failed":
+            assert "interrupted by a restart" in m["error"], m
+        wait_until(lambda: c.get("/api/vehicles").json(), 30, "the vehicle again")
+        r = c.post(f"/api/missions/{mid}/upload")
+        assert r.status_code == 202, r.text
+        m = wait_until(
+            lambda: (m := mission(c, mid))["status"] != "uploading" and m, 60, "the upload"
+        )
+        assert m["status"] == "uploaded", (m["error"], m["assignments"])
+        ready_to_start(c, mid)
+        assert c.post(f"/api/missions/{mid}/start").status_code == 202
+        m = wait_until(lambda: (m := mission(c, mid))["status"] in END and m, 90, "the flight")
+        assert m["status"] == "completed", (m["error"], m["assignments"])
+    finally:
+        stop(proc)
