@@ -26,6 +26,7 @@ SCHEMES = ("udpout", "udpin", "tcpin")
 MAX_DATAGRAM = 1200  # bytes of frames packed into one UDP datagram
 PEER_TIMEOUT = 30.0  # s of silence after which a learned UDP peer is forgotten
 MAX_PEERS = 64  # learned UDP peers (and their decoders) kept at once
+DRAIN = 256  # datagrams read in one receive callback at most (the rest: next iteration)
 
 
 class TransportError(Exception):
@@ -85,15 +86,11 @@ class Endpoint:
         try:
             if u.scheme == "udpout":
                 addr = (socket.gethostbyname(u.host), u.port)
-                self._udp, _ = await loop.create_datagram_endpoint(
-                    lambda: _Udp(self), local_addr=("0.0.0.0", 0), family=socket.AF_INET
-                )
+                self._udp, _ = await self._open_udp(loop, ("0.0.0.0", 0))
                 self.peers[addr] = Decoder()
                 self._fixed = addr
             elif u.scheme == "udpin":
-                self._udp, _ = await loop.create_datagram_endpoint(
-                    lambda: _Udp(self), local_addr=(u.host, u.port), family=socket.AF_INET
-                )
+                self._udp, _ = await self._open_udp(loop, (u.host, u.port))
             else:
                 self._server = await asyncio.start_server(
                     self._on_tcp, u.host, u.port, family=socket.AF_INET
@@ -104,6 +101,17 @@ class Endpoint:
                     f"cannot open {u}: address already in use (is another simulator running?)"
                 ) from None
             raise TransportError(f"cannot open {u}: {e.strerror or e}") from None
+
+    async def _open_udp(self, loop: asyncio.AbstractEventLoop, local: tuple[str, int]):
+        # our own socket, so that the protocol can read every datagram waiting (see _Udp)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind(local)
+            sock.setblocking(False)
+        except OSError:
+            sock.close()
+            raise
+        return await loop.create_datagram_endpoint(lambda: _Udp(self, sock), sock=sock)
 
     def close(self) -> None:
         if self._udp is not None:
@@ -218,11 +226,23 @@ class Endpoint:
 
 
 class _Udp(asyncio.DatagramProtocol):
-    def __init__(self, ep: Endpoint) -> None:
-        self.ep = ep
+    """Every datagram waiting is read at once. asyncio reads one per loop iteration, and an
+    iteration of the runner is a slice of physics (3-30 ms, more on a loaded machine): 50
+    vehicles read 20-30 of a ground station's datagrams a second, so under 50 uploads at once
+    (one datagram per item, and each request the vehicle repeats after 0.25 s answered
+    again) its items waited seconds in the socket (bench_soak: uploads of 12 items 20 s)."""
+
+    def __init__(self, ep: Endpoint, sock: socket.socket | None = None) -> None:
+        self.ep, self.sock = ep, sock
 
     def datagram_received(self, data: bytes, addr) -> None:
         self.ep.on_datagram(data, addr)
+        for _ in range(DRAIN) if self.sock is not None else ():
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except OSError:  # nothing more (EAGAIN), or an ICMP error: the loop goes on
+                return
+            self.ep.on_datagram(data, addr)
 
     def error_received(self, exc: Exception) -> None:  # e.g. ICMP port unreachable: keep going
         pass
