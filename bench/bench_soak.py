@@ -12,6 +12,7 @@ and its status at least as far as acknowledged), and the first/last RSS and open
 
     .venv/bin/python bench/bench_soak.py [--seconds 120] [--vehicles 50] [--lanes 10]
                                          [--speedup 10] [--every 10] [--signing] [--no-kill]
+                                         [--settle 30] [--keep]
 
 No assert on timing; exit 1 only if an acknowledged mission is missing after the restart.
 """
@@ -290,6 +291,12 @@ def main() -> int:
     ap.add_argument("--every", type=float, default=10.0)
     ap.add_argument("--no-kill", action="store_true", help="no kill -9 and restart")
     ap.add_argument("--ws-clients", type=int, default=4)
+    ap.add_argument(
+        "--settle",
+        type=float,
+        default=30.0,
+        help="s after the run for the missions still going to end by themselves",
+    )
     ap.add_argument("--signing", action="store_true", help="MAVLink signing required")
     ap.add_argument(
         "--keep",
@@ -351,20 +358,31 @@ def main() -> int:
         for t in threads:
             t.join(15)
     lost = []
+    going = ("uploading", "flying", "waiting")
     with httpx.Client(headers=AUTH, timeout=60) as c:
         found = {m["id"]: m["status"] for m in c.get(f"{svc.base}/api/missions").json()}
-        unfinished = [m for m, st in found.items() if st in ("uploading", "flying", "waiting")]
+        at_end = sum(1 for st in found.values() if st in going)
+        # the lanes stopped: what was still going gets --settle s to end by itself (a flight
+        # lands, an upload ends); what is still going after that is stuck
+        end = time.monotonic() + a.settle
+        while time.monotonic() < end and any(st in going for st in found.values()):
+            time.sleep(1)
+            found = {m["id"]: m["status"] for m in c.get(f"{svc.base}/api/missions").json()}
+        unfinished = [m for m, st in found.items() if st in going]
+        print(f"soak: missions going at the end {at_end}, still going {a.settle:g} s later "
+              f"(stuck) {len(unfinished)}")  # fmt: skip
         for mid in unfinished[:5]:  # what a mission still going at the end is waiting for
             m = c.get(f"{svc.base}/api/missions/{mid}").json()
             states = [(a["uav"], a["state"], a["sent"], a["total"], a["progress"].get("state"),
                        a["progress"].get("reason")) for a in m["assignments"]]  # fmt: skip
-            print(f"soak: mission {mid} {m['status']} at the end ({m.get('error')}): {states}")
+            print(f"soak: mission {mid} {m['status']} still ({m.get('error')}): {states}")
             vehicles = {v.get("system_id", v.get("system")): v for v in c.get(
                 f"{svc.base}/api/vehicles").json()}  # fmt: skip
-            for a in m["assignments"][:2]:
-                v = vehicles.get(a["system"]) or {}
+            busy = [a for a in m["assignments"] if a["progress"].get("state") != "done"]
+            for u in busy[:2]:  # those not done: what they are doing
+                v = vehicles.get(u["system"]) or {}
                 keys = ("armed", "mode", "alt", "landed", "current_item", "mission_state")
-                print(f"soak:   {a['uav']} = vehicle {a['system']}: "
+                print(f"soak:   {u['uav']} = vehicle {u['system']}: "
                       f"{ {k: v.get(k) for k in keys} }")  # fmt: skip
     for mid, status in sorted(sh.acked.items()):
         got = found.get(mid)
