@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import errno
 import os
+import socket
 from collections.abc import Callable
 from typing import Any
 
@@ -58,12 +59,28 @@ class Transport:
         self.closed = True
 
 
+DRAIN = 64  # datagrams read in one receive callback at most (the rest: next loop iteration)
+
+
 class _Datagram(asyncio.DatagramProtocol):
-    def __init__(self, owner: UdpTransport):
-        self.owner = owner
+    """With ``sock`` (udpin), the datagrams waiting are read in one callback, up to DRAIN:
+    asyncio reads one per loop iteration, and an iteration of a busy service (HTTP calls,
+    WebSocket pushes, store writes) takes long enough that 50 vehicles' datagrams queued
+    in the socket, overflowed it and lost every vehicle's heartbeats for 5 s at once
+    (bench_soak: link_lost x 50 during the first burst of uploads). The bound keeps a flood
+    from holding the loop (64 datagrams: a few ms)."""
+
+    def __init__(self, owner: UdpTransport, sock: socket.socket | None = None):
+        self.owner, self.sock = owner, sock
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
         self.owner._received(data, addr)
+        for _ in range(DRAIN) if self.sock is not None else ():
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except OSError:  # nothing more waiting (EAGAIN), or an ICMP error
+                return
+            self.owner._received(data, addr)
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while nobody listens yet: not fatal, vehicles come and go.
@@ -83,8 +100,9 @@ class UdpTransport(Transport):
         loop = asyncio.get_running_loop()
         try:
             if self.url.kind == "udpin":
+                sock = await _bound_udp(loop, self.url.host or "0.0.0.0", self.url.port)
                 self._sock, _ = await loop.create_datagram_endpoint(
-                    lambda: _Datagram(self), local_addr=(self.url.host or "0.0.0.0", self.url.port)
+                    lambda: _Datagram(self, sock), sock=sock
                 )
             else:
                 self._sock, _ = await loop.create_datagram_endpoint(
@@ -208,6 +226,20 @@ class SerialTransport(Transport):
         if self._port is not None:
             asyncio.get_running_loop().remove_reader(self._port.fileno())
             self._port.close()
+
+
+async def _bound_udp(loop: asyncio.AbstractEventLoop, host: str, port: int) -> socket.socket:
+    """A non-blocking UDP socket bound to ``host``:``port`` (our own: _Datagram drains it)."""
+    infos = await loop.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    family, kind, proto, _, address = infos[0]
+    sock = socket.socket(family, kind, proto)
+    try:
+        sock.setblocking(False)
+        sock.bind(address)
+    except OSError:
+        sock.close()
+        raise
+    return sock
 
 
 def _os_error(url: LinkURL, exc: OSError) -> LinkError:
