@@ -68,6 +68,7 @@ def kinds_of(c: Any, mid: int) -> list[str]:
     return [e["kind"] for e in c.get("/api/events", params={"mission_id": mid}).json()]
 
 
+@pytest.mark.slow  # ~15-30 s: two gcs serve starts, a flight
 def test_a_sortie_that_ended_while_the_service_was_down_is_complete(tmp_path, serve):
     """Kill -9 while the vehicle flies its only sortie, let it land (heard on the link port),
     start again: the mission completes, the sortie is not queued again as an early return
@@ -140,6 +141,7 @@ def cut_transfer(port: int, system: int, count: int = 7) -> int:
     return asked[-1]
 
 
+@pytest.mark.slow  # ~20 s: two gcs serve starts, an upload, a flight
 def test_an_upload_cut_half_way_by_the_kill_is_uploaded_again_and_flown(tmp_path, serve):
     """Kill -9 right after an upload was accepted, the vehicle left half way through a
     transfer with the killed service's ids (played here on the link port: count, one item,
