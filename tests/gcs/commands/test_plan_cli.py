@@ -1,4 +1,6 @@
-"""``gcs plan`` / ``gcs demo`` through the real console entry point (subprocess)."""
+"""``gcs plan`` / ``gcs demo`` through the real console entry point (subprocess); the cases of
+bad input through ``gcs.cli.main`` in this process (what ``python -m gcs`` runs and exits
+with), one interpreter start less each."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavwp
 
+from gcs.cli import main
 from gcs.mission.scenario_io import load_scenario
 
 SCENARIO = {
@@ -115,14 +118,14 @@ BAD = [
 
 
 @pytest.mark.parametrize(("patch", "word"), BAD)
-def test_bad_input_is_one_line_and_exit_2(tmp_path, patch, word):
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, patch, word):
     bad = dict(SCENARIO, **patch)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(bad))
-    res = gcs("plan", str(path))
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in res.stderr
+    assert main(["plan", str(path)]) == 2  # `python -m gcs` exits with main()'s value
+    out = capsys.readouterr()
+    lines = out.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.err and out.out == ""
     assert word.lower() in lines[0].lower()
 
 
