@@ -146,36 +146,33 @@ def test_tokens_by_api_without_restart_and_the_audit_log(guarded):
     assert all(r["method"] != "GET" for r in rows)  # reads are not audited
 
 
-def test_tokens_by_cli_on_the_running_service(tmp_path):
-    data = tmp_path / "data"
-    srv = Serve(data, "--read-auth")
-    try:
-        made = gcs("token", "create", "--role", "viewer", "--name", "cli", "--data-dir", str(data))
-        assert made.returncode == 0, made.stderr
-        token = made.stdout.strip()
-        assert len(token) >= 43 and "\n" not in token and "created" in made.stderr
-        with srv.client(token) as c:  # no restart: the service sees it within seconds
-            assert wait_for(lambda: c.get("/api/missions").status_code == 200)
-            assert c.post("/api/missions", json=MISSION).status_code == 403  # a viewer
-        listed = gcs("token", "list", "--data-dir", str(data))
-        assert (
-            listed.returncode == 0 and "viewer\tactive" in listed.stdout and "cli" in listed.stdout
-        )
-        assert token not in listed.stdout
-        tid = listed.stdout.splitlines()[1].split("\t")[0]
-        revoked = gcs("token", "revoke", tid, "--data-dir", str(data))
-        assert revoked.returncode == 0 and "revoked" in revoked.stdout
-        with srv.client(token) as c:
-            assert wait_for(lambda: c.get("/api/missions").status_code == 403)
-        bad = gcs("token", "revoke", "999", "--data-dir", str(data))
-        assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no token 999" in bad.stderr
-        bad = gcs("token", "create", "--role", "root", "--data-dir", str(data))
-        assert bad.returncode == 2
-        bad = gcs("token", "list", "--data-dir", str(tmp_path / "nowhere"))
-        assert bad.returncode == 2 and "no gcs.sqlite" in bad.stderr
-        assert oct((data / "gcs.sqlite").stat().st_mode & 0o777) == "0o600"
-    finally:
-        srv.stop()
+def test_tokens_by_cli_on_the_running_service(guarded, tmp_path):
+    srv = guarded  # the module's service: the CLI writes to the store it reads
+    data = srv.data_dir
+    made = gcs("token", "create", "--role", "viewer", "--name", "cli", "--data-dir", str(data))
+    assert made.returncode == 0, made.stderr
+    token = made.stdout.strip()
+    assert len(token) >= 43 and "\n" not in token and "created" in made.stderr
+    with srv.client(token) as c:  # no restart: the service sees it within seconds
+        assert wait_for(lambda: c.get("/api/missions").status_code == 200)
+        assert c.post("/api/missions", json=MISSION).status_code == 403  # a viewer
+    listed = gcs("token", "list", "--data-dir", str(data))
+    assert listed.returncode == 0 and listed.stdout.startswith("id\trole\tstate\t")
+    assert token not in listed.stdout
+    (row,) = [x.split("\t") for x in listed.stdout.splitlines()[1:] if x.endswith("\tcli")]
+    assert row[1:3] == ["viewer", "active"]  # other tests of the module made tokens too
+    tid = row[0]
+    revoked = gcs("token", "revoke", tid, "--data-dir", str(data))
+    assert revoked.returncode == 0 and "revoked" in revoked.stdout
+    with srv.client(token) as c:
+        assert wait_for(lambda: c.get("/api/missions").status_code == 403)
+    bad = gcs("token", "revoke", "999", "--data-dir", str(data))
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no token 999" in bad.stderr
+    bad = gcs("token", "create", "--role", "root", "--data-dir", str(data))
+    assert bad.returncode == 2
+    bad = gcs("token", "list", "--data-dir", str(tmp_path / "nowhere"))
+    assert bad.returncode == 2 and "no gcs.sqlite" in bad.stderr
+    assert oct((data / "gcs.sqlite").stat().st_mode & 0o777) == "0o600"
 
 
 def test_reads_open_on_loopback_by_default_and_the_host_check(tmp_path):
