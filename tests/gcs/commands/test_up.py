@@ -23,14 +23,12 @@ def _free_tcp_port() -> int:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(900)  # 1-3 min alone; 5+ min on a loaded 2-core CI machine
-# at 40x the flight is ~25 s of it (8 of 8 defects found as at 20x); the image analysis after
-# it, the rest, does not depend on the speed-up
+@pytest.mark.timeout(900)  # 3 min alone; 5+ min on a loaded 2-core CI machine
 def test_up_flies_the_demo_mission_to_completed_and_prints_the_dashboard_url(tmp_path):
     port = _free_tcp_port()
     data = tmp_path / "data"
     proc = subprocess.run(
-        [sys.executable, "-m", "gcs", "up", "--plant", "West Kingsmill", "--speedup", "40",
+        [sys.executable, "-m", "gcs", "up", "--plant", "West Kingsmill", "--speedup", "20",
          "--port", str(port), "--data-dir", str(data), "--token", "demo-token",
          "--exit-when-complete", "--timeout", "700"],
         capture_output=True, text=True, timeout=880,
