@@ -25,7 +25,6 @@ from array import array
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
 
 from .reference import Reference
 
@@ -123,6 +122,8 @@ def _model_matrices(omega: float, zeta: float, h: float):
     a[0, 1] = 1.0
     a[1, 0], a[1, 1], a[1, 2] = -omega * omega, -2.0 * zeta * omega, omega * omega
     a[2, 3] = 1.0
+    from scipy.linalg import expm  # 0.45 s of import: only once a trajectory is shaped
+
     m = expm(a * h)
     return tuple(m[0, :4]), tuple(m[1, :4])
 

@@ -19,7 +19,6 @@ flight to ``V[0]``. No altitude layers / vertical term (not part of Eq. 10).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment, minimize
 
 from gcs.errors import PlanningError
 from gcs.planning.assign.base import Assignment, Share
@@ -106,6 +105,8 @@ class _Prepared:
         if self.homes is not None:
             mat = mat + np.linalg.norm(self.homes[:, None, :] - self.points[last][None], axis=2)
         mat[:, ~nonempty] = 0.0
+        from scipy.optimize import linear_sum_assignment  # 0.5-1.4 s: not at service start
+
         row, col = linear_sum_assignment(mat)
         cost = float(mat[row, col].max())
         return cost, bounds, col, mat
@@ -187,6 +188,8 @@ def binpat_nm(
     nfev, nit = 0, 0
     w_nm = w0
     if k > 1 and prep.total > 0.0:
+        from scipy.optimize import minimize
+
         res = minimize(
             lambda w: prep.evaluate(w)[0],
             x0=w0,
