@@ -67,9 +67,11 @@ class Battery:
         self.p = params or BatteryParams()
         self.B = backend
         self.scalar = backend.name == "scalar"
-        zero = 0.0 if self.scalar else np.zeros(n)
-        self.consumed_mah = zero
-        self.current = zero
+        # two arrays, not one: set_charge writes both, and until the first update a charge
+        # set before it was zeroed again by its current (a BATTERY_RESET right after boot
+        # left the pack full)
+        self.consumed_mah = 0.0 if self.scalar else np.zeros(n)
+        self.current = 0.0 if self.scalar else np.zeros(n)
         # per-vehicle pack size (mAh): a vehicle may carry another pack than the default
         self.capacity = self.p.capacity_mah if self.scalar else np.full(n, self.p.capacity_mah)
         full = ocv_scalar(1.0) * self.p.cells

@@ -103,7 +103,7 @@ class CompiledGroup(VehicleGroup):
             cur.append(i)
             volt.append(e - i * r)
             cons.append(c + i * dt / 3.6)
-        # new arrays, as Battery.update makes (its initial current and charge share one)
+        # new arrays, as Battery.update makes
         b.current, b.voltage, b.consumed_mah = np.array(cur), np.array(volt), np.array(cons)
 
     def _gains(self) -> np.ndarray:

@@ -40,6 +40,19 @@ def test_battery_idle_when_disarmed_and_recharge():
     assert fleet.battery(0).consumed_mah == 0.0 and fleet.battery(0).remaining == 1.0
 
 
+@pytest.mark.parametrize("backend", ["scalar", "vector", "auto"])
+def test_a_charge_set_before_the_first_update_is_kept(backend):
+    """Regression: the vector battery's current and charge were one array until its first
+    update, so set_battery before it (a BATTERY_RESET just after boot) was zeroed again by
+    its current: the pack read full."""
+    fleet = Fleet(3, backend=backend)
+    fleet.set_battery(1, 0.4)
+    assert fleet.battery(1).remaining == pytest.approx(0.4)
+    assert fleet.battery(0).remaining == fleet.battery(2).remaining == 1.0
+    fleet.step(5)  # fewer steps than one battery update
+    assert fleet.battery(1).remaining == pytest.approx(0.4, abs=1e-3)
+
+
 def test_battery_empties_and_stays_bounded():
     fleet = Fleet(1, battery=BatteryParams(capacity_mah=20.0))
     fleet.reset(0, (0.0, 0.0, 10.0))
