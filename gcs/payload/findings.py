@@ -14,6 +14,10 @@
    image border only when no other) by the rules of :class:`ClassifyParams`, the one place
    of the thresholds. Position: the mean of the observations weighted by ``1 / (0.1 + view²)``.
 4. :func:`assign_region`: the region whose polygon holds the finding, else None.
+5. Faint findings (peak ΔT below ``soiling_max_dt_k``) seen in two images or more get
+   ``detail.side_share``: per view ``[capture, least contrast to the glass around it / its
+   ΔT]`` (:mod:`gcs.payload.sides`, from the images' ``file_path``; the screening of
+   :mod:`gcs.payload.modules` does not count a view where it is one-sided).
 
 :func:`build_findings` runs the chain on capture rows (docs/CONTRACTS.md section 1: ``id, lat,
 lon, relative_alt, q, analysis``) and returns finding dicts of the findings table: ``kind, lat,
@@ -38,6 +42,7 @@ from shapely.prepared import prep
 from gcs.geo import LocalFrame
 from gcs.payload.detect_types import Detection
 from gcs.payload.georef import GeorefError, pixel_to_ground
+from gcs.payload.sides import side_shares
 from gcs.planning.camera import Camera
 
 __all__ = [
@@ -329,9 +334,18 @@ def build_findings(
             continue
     shapes = _region_shapes(regions)
     out = []
-    for group in merge(observations, params):
-        clean = [o for o in group if not o.detection.touches_border] or group
-        best = min(clean, key=lambda o: o.view)
+    groups = merge(observations, params)
+    bests = [min([o for o in g if not o.detection.touches_border] or g, key=lambda o: o.view)
+             for g in groups]  # fmt: skip
+    # faint candidates seen in two images or more: warmer than the glass on every side in
+    # each view? (gcs.payload.sides: the sunny side of a cloud shadow's edge is not)
+    faint = [i for i, (g, b) in enumerate(zip(groups, bests, strict=True))
+             if b.detection.peak_dt_k < params.soiling_max_dt_k
+             and len({o.capture for o in g}) >= 2]  # fmt: skip
+    by_id = {c["id"] if c.get("id") is not None else f"#{k}": c for k, c in enumerate(captures)}
+    sides = dict(zip(faint, side_shares([groups[i] for i in faint], by_id), strict=True))
+    for i, group in enumerate(groups):
+        best = bests[i]
         w = np.array([o.weight for o in group])
         lat = float(np.dot(w, [o.lat for o in group]) / w.sum())
         lon = float(np.dot(w, [o.lon for o in group]) / w.sum())
@@ -362,6 +376,8 @@ def build_findings(
                 },
             }
         )
+        if i in sides:  # [capture, least side contrast / own ΔT] per view
+            out[-1]["detail"]["side_share"] = [[c, round(v, 3)] for c, v in sides[i].items()]
     out.sort(key=lambda f: (KINDS.index(f["kind"]), -f["delta_t_k"]))
     return out
 

@@ -19,6 +19,15 @@ inferred from the images by :mod:`gcs.payload.infer`):
    ``min_views`` or more and the finding was detected from fewer than ``min_seen_share`` of
    them, it is rejected as ``inconsistent`` (real defects are seen from nearly all).
    A finding seen by a single image is kept (nothing contradicts it).
+3. **A defect in each view that saw it.** A view counts as having seen the finding only where
+   the blob was warmer than the glass around it on every side by at least ``min_side_share``
+   of its ΔT (``detail.side_share`` of the faint findings, :mod:`gcs.payload.sides`): a defect
+   heats its module locally, the warm band a cloud shadow's moving edge leaves on the sunny
+   side is as warm as the glass beyond it (in the 12 stored condition-flights of ``gcs bench
+   inspection --conditions``, seeded soiling measured 0.62-1.3 in 190 of 193 views, the
+   shadow-edge candidates the consistency test kept -0.94-0.30 in all 13 of theirs). A
+   finding no view saw that way is rejected as ``inconsistent`` even from a single view;
+   ``one_sided`` counts the rejections this test made (kept by the share alone).
 
 Kept findings get ``detail.module`` (``{"region", "row", "table", "index"}``),
 ``detail.module_outline`` (closed lon/lat ring) and ``detail.views`` / ``detail.seen``.
@@ -49,7 +58,8 @@ class ScreenParams:
     view_margin_m: float = 0.4
     viewpoint_m: float = 1.0  # images whose camera positions are this close: one viewpoint
     min_views: int = 2
-    min_seen_share: float = 0.6  # defects are seen from nearly all their views (soiling: 5 of 7)
+    min_seen_share: float = 0.6  # defects are seen from nearly all their views
+    min_side_share: float = 0.5  # ... each as warmer than the glass on every side (x its ΔT)
 
 
 def _viewpoints(captures: set[str], centres: Mapping[str, Any], p: ScreenParams) -> list:
@@ -61,6 +71,12 @@ def _viewpoints(captures: set[str], centres: Mapping[str, Any], p: ScreenParams)
             continue
         groups.append(pt if pt is not None else shapely.Point(float("inf"), 0.0))
     return groups
+
+
+def _contradicted(seen: int, views: int, tested: bool, p: ScreenParams) -> bool:
+    """Do the views contradict a defect? Too few of enough views saw it, or (``tested``: the
+    side test ran) none saw it as one."""
+    return (tested and seen == 0) or (views >= p.min_views and seen < p.min_seen_share * views)
 
 
 def footprints_local(
@@ -89,10 +105,12 @@ def screen(
     reject: bool = True,
     positions: Mapping[Any, tuple[float, float]] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """(kept findings, ``{"off_module": n, "inconsistent": n, "candidates": n, "rejected":
-    [{kind, lat, lon, delta_t_k, reason, views, seen}]}``). With ``reject`` False (a layout
-    inferred from the images, not an as-built one) nothing is dropped: the findings are
-    numbered where a module holds them and the candidates are only counted. ``positions``:
+    """(kept findings, ``{"off_module": n, "inconsistent": n, "one_sided": n, "candidates": n,
+    "rejected": [{kind, lat, lon, delta_t_k, reason, views, seen, one_sided}]}``). With
+    ``reject`` False (a layout inferred from the images, not an as-built one) nothing is
+    dropped: the findings are numbered where a module holds them and the candidates are only
+    counted. ``seen`` counts the viewpoints that saw a defect (not those where it was
+    one-sided, ``detail.one_sided`` of them). ``positions``:
     capture id -> the camera's (x, y) in the layout's metres, which tell the viewpoints
     apart (else the footprints' centres)."""
     ids = list(footprints)
@@ -102,24 +120,32 @@ def screen(
     inner = [footprints[i].buffer(-params.view_margin_m) for i in ids]
     tree = shapely.STRtree(inner) if inner else None
     kept, rejected = [], []
-    counts = {"off_module": 0, "inconsistent": 0}
+    counts = {"off_module": 0, "inconsistent": 0, "one_sided": 0}
     for f in findings:
         x, y = layout.frame.to_local(float(f["lon"]), float(f["lat"]))
         pt = shapely.Point(float(x), float(y))
-        seen = {str(c) for c in f.get("captures") or []}
-        views = set(seen)
+        detected = {str(c) for c in f.get("captures") or []}
+        views = set(detected)
         if tree is not None:
             views |= {str(ids[int(k)]) for k in tree.query(pt, predicate="intersects")}
+        sides = (f.get("detail") or {}).get("side_share") or []
+        one_sided = {str(c) for c, v in sides if v < params.min_side_share}
         # images taken from (nearly) one place are one viewpoint: a glint shows in all of them
-        seen, views = _viewpoints(seen, centres, params), _viewpoints(views, centres, params)
+        views = _viewpoints(views, centres, params)
+        seen = _viewpoints(detected - one_sided, centres, params)
         k = layout.module_at(x, y, params.module_tolerance_m)
         reason = None
         if k is None:
             reason = "off_module"
-        elif len(views) >= params.min_views and len(seen) < params.min_seen_share * len(views):
+        elif _contradicted(len(seen), len(views), bool(one_sided), params):
             reason = "inconsistent"
+            if one_sided and not _contradicted(len(_viewpoints(detected, centres, params)),
+                                               len(views), False, params):  # fmt: skip
+                counts["one_sided"] += 1
         detail = dict(f.get("detail") or {})
         detail.update(views=len(views), seen=len(seen))
+        if one_sided:
+            detail["one_sided"] = len(one_sided)
         if reason is not None:
             counts[reason] += 1
         if reason is not None and not reject:
@@ -128,7 +154,8 @@ def screen(
         if reason is not None:
             rejected.append({"kind": f["kind"], "lat": f["lat"], "lon": f["lon"],
                              "delta_t_k": f.get("delta_t_k"), "reason": reason,
-                             "views": len(views), "seen": len(seen)})  # fmt: skip
+                             "views": len(views), "seen": len(seen),
+                             "one_sided": len(one_sided)})  # fmt: skip
             continue
         detail.update(module=dict(layout.ids[k]), module_outline=layout.outline(k),
                       layout=layout.source)  # fmt: skip
