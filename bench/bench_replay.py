@@ -8,6 +8,10 @@ per image (CPU of the analysing thread: median of ``analyse_image`` + the missio
 per image, the bench's definition) and the accuracy figures of the bench (recall, precision,
 module id correct, median / p95 error, rejected candidates).
 
+The stored flight is only read: each condition's ``data/`` (the analysis writes each image's
+panel mask beside it, SQLite its journal beside the store) and truth are copied to a temporary
+directory, which both codes analyse.
+
 With ``--old ROOT`` (a checkout of the code to compare with, e.g. ``git worktree add`` or
 ``git archive`` of the base commit) the two are run alternately in child processes, ``--rounds``
 times each, so both see the same machine load; it prints both and the new / old ratio of the
@@ -22,9 +26,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -46,7 +52,8 @@ def _child(code: Path, cond_dir: Path, limit: int | None) -> dict:
 
     store = Store.open(cond_dir / "data")
     mission = store.list_missions()[0]["id"] if hasattr(store, "list_missions") else 1
-    rows = [r for r in store.list_captures(mission)
+    rows = [{**r, "file_path": _moved(r["file_path"], cond_dir / "data")}
+            for r in store.list_captures(mission)
             if r["state"] == "downloaded" and r.get("analysis")]  # fmt: skip
     if limit:
         rows = rows[:limit]
@@ -75,13 +82,26 @@ def _child(code: Path, cond_dir: Path, limit: int | None) -> dict:
         "recall": round(score["recall"], 4), "precision": round(score["precision"], 4),
         "module_id_correct": mods["correct_share"],
         "median_error_m": score["error_m"]["median"], "p95_error_m": score["error_m"]["p95"],
-        "rejected": [scr.get("off_module"), scr.get("inconsistent")],
+        "rejected": [scr.get("off_module"), scr.get("inconsistent"), scr.get("one_sided")],
         "findings": [[f["kind"], round(f["lat"], 7), round(f["lon"], 7),
                       (f.get("detail") or {}).get("module")] for f in found],
         "detections": sum(len(f["analysis"]["detections"]) for f in fresh),
         "shifts": {str(k): [round(v.dx_m, 4), round(v.dy_m, 4)]
                    for k, v in sorted(res["registrations"].items())},
     }  # fmt: skip
+
+
+def _moved(path: str, data: Path) -> str:
+    """A capture's image in the copy ``data`` of the store's directory (its ``captures/...``)."""
+    parts = Path(path).parts
+    return str(data.joinpath(*parts[parts.index("captures") :])) if "captures" in parts else path
+
+
+def _copy(cond_dir: Path, tmp: Path) -> Path:
+    """The condition's store, images and truth copied under ``tmp``: what the analysis reads."""
+    shutil.copytree(cond_dir / "data", tmp / "data")
+    shutil.copy2(cond_dir / "truth.geojson", tmp / "truth.geojson")
+    return tmp
 
 
 def _run(code: Path, cond_dir: Path, limit: int | None) -> dict:
@@ -117,9 +137,11 @@ def main() -> int:
     figs: dict = {}
     for cond in [c.strip() for c in args.conditions.split(",") if c.strip()]:
         runs: dict[str, list[dict]] = {k: [] for k in codes}
-        for _ in range(args.rounds):
-            for name, code in codes.items():  # alternately: the same load for both
-                runs[name].append(_run(code, args.dir / cond, args.limit))
+        with tempfile.TemporaryDirectory(prefix="bench-replay-") as tmp:
+            copy = _copy(args.dir / cond, Path(tmp))
+            for _ in range(args.rounds):
+                for name, code in codes.items():  # alternately: the same load for both
+                    runs[name].append(_run(code, copy, args.limit))
         figs[cond] = {}
         for name, rs in runs.items():
             f = dict(rs[0])

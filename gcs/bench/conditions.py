@@ -13,6 +13,13 @@ GCS's analysing thread only (not the emulator, downloads, store): the image's ow
 plus the mission's analysis after the images (registration, merge, screening) per image.
 Targets (GPS bias 2 m and clutter on, ``both``): recall
 and precision >= 0.95, module id correct >= 0.95, median error <= 0.25 m, <= 25 ms per image.
+
+The emulated flights differ from run to run (wall-clock scheduling of the vehicles, the
+downloads), so one seed is not one set of images. ``repeat`` flies every condition that many
+times (``out/run<k>/<condition>``) and adds the spread of each figure per condition (min /
+median / max, mean and sd, :func:`spread`; ``spread.json``, ``spread.csv``). ``replay``
+(:func:`replay_conditions`, ``--replay DIR``) scores stored flights again with the current
+code instead of flying (:mod:`gcs.bench.replay`: on a copy, the stored flight is only read).
 """
 
 from __future__ import annotations
@@ -94,10 +101,51 @@ def module_score(
             "correct_share": round(correct / checked, 4) if checked else None}  # fmt: skip
 
 
+SPREAD = ("recall", "precision", "module_id_correct", "median_error_m", "p95_error_m",
+          "time_per_image_ms", "findings")  # fmt: skip
+
+
+def spread(runs: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per figure of :data:`SPREAD`: ``{"n", "min", "median", "max", "mean", "sd", "values"}``
+    over the runs that have it (sd 0 for one run; None values are left out)."""
+    import statistics
+
+    out = {}
+    for key in SPREAD:
+        vals = [float(r[key]) for r in runs if r.get(key) is not None]
+        if not vals:
+            out[key] = {"n": 0, "min": None, "median": None, "max": None, "mean": None,
+                        "sd": None, "values": []}  # fmt: skip
+            continue
+        out[key] = {
+            "n": len(vals), "min": min(vals), "median": statistics.median(vals),
+            "max": max(vals), "mean": statistics.fmean(vals),
+            "sd": statistics.stdev(vals) if len(vals) > 1 else 0.0, "values": vals,
+        }  # fmt: skip
+    return out
+
+
+def spread_text(spreads: Mapping[str, Mapping[str, Any]]) -> str:
+    """The spread table: per figure and condition ``min / median / max (mean ± sd)``."""
+    names = list(spreads)
+    n = max((s[k]["n"] for s in spreads.values() for k in s), default=0)
+    lines = [f"Spread over {n} flights per condition: min / median / max (mean ± sd)", "",
+             "| figure | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]  # fmt: skip
+    for key in SPREAD:
+        cells = []
+        for name in names:
+            s = spreads[name][key]
+            cells.append("n/a" if not s["n"] else f"{s['min']:.3f} / {s['median']:.3f} / "
+                         f"{s['max']:.3f} ({s['mean']:.3f} ± {s['sd']:.3f})")  # fmt: skip
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _cell(fig: Mapping[str, Any], key: str) -> str:
     if key == "rejected":
         r = fig.get("rejected") or {}
-        return f"{r.get('off_module', 0)} / {r.get('inconsistent', 0)}"
+        one = f" ({r['one_sided']} one-sided)" if r.get("one_sided") else ""
+        return f"{r.get('off_module', 0)} / {r.get('inconsistent', 0)}{one}"
     if key == "counts":
         return f"{fig['defects']} / {fig['findings']} / {fig['matched']}"
     if key == "median_shift":
@@ -135,22 +183,93 @@ def text(figs: Mapping[str, Mapping[str, Any]], cfg: Any) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_conditions(cfg: Any, names: Sequence[str] | None = None) -> dict[str, Any]:
-    """Run the bench once per condition (``cfg.out / name``); the figures and ``text``."""
-    from gcs.bench.inspection import run
-
-    figs = {}
-    for name in names or CONDITIONS:
-        sub = replace(cfg, out=Path(cfg.out) / name, **CONDITIONS[name])
-        fig = run(sub)
-        fig.pop("text", None)
-        figs[name] = fig
-    out = Path(cfg.out)
+def _save(out: Path, figs: Mapping[str, Mapping[str, Any]]) -> None:
     (out / "conditions.json").write_text(json.dumps(figs, indent=1, default=str))
     with (out / "conditions.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["figure", *figs])
         for label, key in COLUMNS:
             w.writerow([label, *(_cell(f, key) for f in figs.values())])
-    return {"conditions": figs, "text": text(figs, cfg),
-            "complete": all(f["complete"] for f in figs.values())}  # fmt: skip
+
+
+def _one_run(cfg: Any, names: Sequence[str], out: Path) -> dict[str, Any]:
+    from gcs.bench.inspection import run
+
+    figs = {}
+    for name in names:
+        fig = run(replace(cfg, out=out / name, **CONDITIONS[name]))
+        fig.pop("text", None)
+        figs[name] = fig
+    _save(out, figs)
+    return figs
+
+
+def _result(runs: list[dict[str, Any]], cfg: Any, out: Path | None, label: str) -> dict[str, Any]:
+    """The figures of every run, the table of the first, and with several runs the spread
+    (``spread.json``, ``spread.csv`` in ``out`` when given)."""
+    figs = runs[0]
+    body = text(figs, cfg)
+    res: dict[str, Any] = {
+        "conditions": figs,
+        "runs": runs,
+        "complete": all(f["complete"] for r in runs for f in r.values()),
+    }
+    if len(runs) > 1:
+        spreads = {n: spread([r[n] for r in runs]) for n in figs}
+        body = f"{label} 1 of {len(runs)}:\n{body}\n{spread_text(spreads)}"
+        res["spread"] = spreads
+    res["text"] = body
+    if out is None or len(runs) == 1:
+        return res
+    (out / "spread.json").write_text(json.dumps({"runs": runs, "spread": res["spread"]},
+                                                indent=1, default=str))  # fmt: skip
+    with (out / "spread.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["condition", "figure", "n", "min", "median", "max", "mean", "sd"])
+        for n, sp in res["spread"].items():
+            for key, v in sp.items():
+                w.writerow([n, key, *(v[k] for k in ("n", "min", "median", "max", "mean", "sd"))])
+    return res
+
+
+def run_conditions(cfg: Any, names: Sequence[str] | None = None, repeat: int = 1) -> dict[str, Any]:
+    """Fly the bench once per condition (``cfg.out / name``), or ``repeat`` times each
+    (``cfg.out / run<k> / name``); the figures (``conditions``: the first run's, ``runs``:
+    all), ``spread`` (several runs) and ``text``."""
+    from gcs.errors import PlanningError
+
+    if repeat < 1:
+        raise PlanningError(f"--repeat must be >= 1, got {repeat}", "--repeat")
+    names = list(names or CONDITIONS)
+    out = Path(cfg.out)
+    if repeat == 1:
+        return _result([_one_run(cfg, names, out)], cfg, out, "Flight")
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [_one_run(cfg, names, out / f"run{k + 1}") for k in range(repeat)]
+    return _result(runs, cfg, out, "Flight")
+
+
+def replay_conditions(
+    cfg: Any, root: Path, names: Sequence[str] | None = None, out: Path | None = None
+) -> dict[str, Any]:
+    """Score the stored flights under ``root`` (one run, or ``run<k>`` directories; the
+    conditions ``names``, else those stored) again with the current code
+    (:func:`gcs.bench.replay.score_flight`); the result of
+    :func:`run_conditions`. Its files go to ``out`` when given and outside ``root`` (the
+    stored flights are only read), else nowhere."""
+    from gcs.bench.replay import flights_in, score_flight
+
+    root = Path(root)
+    dirs, names = flights_in(root, names, list(CONDITIONS))
+    runs = [{n: score_flight(d / n) for n in names} for d in dirs]
+    if out is not None and Path(out).resolve().is_relative_to(root.resolve()):
+        out = None
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        _save(Path(out), runs[0])
+    # the header names the flights' settings as stored, not the command line's
+    first = next(iter(runs[0].values()))
+    shown = replace(cfg, **{k: first[k] for k in ("uavs", "speedup", "seed")
+                            if first.get(k) is not None})  # fmt: skip
+    shown = replace(shown, defects=first["defects"])
+    return _result(runs, shown, Path(out) if out is not None else None, "Replay")

@@ -65,6 +65,10 @@ def register(sub) -> None:
     i.add_argument(
         "--conditions", action="store_true", help="clean, GPS bias 2 m, clutter, both: side by side"
     )
+    i.add_argument("--repeat", type=int, default=1, metavar="N",
+                   help="--conditions: fly each N times, report the spread")  # fmt: skip
+    i.add_argument("--replay", metavar="DIR",
+                   help="--conditions: score the flights stored in DIR again")  # fmt: skip
     i.add_argument("--timeout", type=float, default=1800.0, help="seconds for the flight")
     i.add_argument("--out", default="bench_out/inspection")
     i.add_argument("--no-progress", action="store_true")
@@ -162,10 +166,18 @@ def _inspection(args) -> int:
         regions=[r.strip() for r in args.regions.split(",")] if args.regions else None,
         progress=not args.no_progress,
     )  # fmt: skip
-    if args.conditions:
+    if (args.replay or args.repeat != 1) and not args.conditions:
+        from gcs.errors import PlanningError
+
+        raise PlanningError("--repeat and --replay need it", "--conditions")
+    if args.conditions and args.replay:
+        from gcs.bench.conditions import replay_conditions
+
+        fig = replay_conditions(cfg, Path(args.replay), out=Path(args.out))
+    elif args.conditions:
         from gcs.bench.conditions import run_conditions
 
-        fig = run_conditions(cfg)
+        fig = run_conditions(cfg, repeat=args.repeat)
     else:
         fig = run(cfg)
     print(fig["text"])
