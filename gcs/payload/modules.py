@@ -24,8 +24,8 @@ inferred from the images by :mod:`gcs.payload.infer`):
    of its ΔT (``detail.side_share`` of the faint findings, :mod:`gcs.payload.sides`): a defect
    heats its module locally, the warm band a cloud shadow's moving edge leaves on the sunny
    side is as warm as the glass beyond it (in the 12 stored condition-flights of ``gcs bench
-   inspection --conditions``, seeded soiling measured 0.62-1.3 in 190 of 193 views, the
-   shadow-edge candidates the consistency test kept -0.94-0.30 in all 13 of theirs). A
+   inspection --conditions``, the 60 seeded soiling findings measured 0.62-1.26 in 354 of
+   their 357 views, the 6 shadow-edge candidates the share kept -0.94..0.30 in all 13). A
    finding no view saw that way is rejected as ``inconsistent`` even from a single view;
    ``one_sided`` counts the rejections this test made (kept by the share alone).
 

@@ -13,10 +13,10 @@ moved less than the merge distance), which the consistency screening
 pixels of a ring around it, split into ``sectors`` angular sectors (kelvin: the blob's core
 median minus the sector's median). :func:`side_shares` gives, per observation of the faint
 findings (peak ΔT below ``ClassifyParams.soiling_max_dt_k``: a strong defect is beyond what a
-5 K step leaves in the residual), that contrast over the observation's own peak ΔT: ~1 for a
-defect on uniform glass, >= ~0.65 next to a module's edge, <= ~0.4 and mostly negative for
-the sunny side of a shadow edge (measured on the 12 stored condition-flights of the bench,
-docs in :mod:`gcs.payload.modules`). Pixels, kelvin, metres.
+5 K step leaves in the residual), that contrast over the observation's own peak ΔT: ~0.9 for
+a defect on uniform glass, ~0.7 next to a module's edge, <= 0.3 and mostly negative for the
+sunny side of a shadow edge (measured on the 12 stored condition-flights of the bench, see
+:mod:`gcs.payload.modules`). Pixels, kelvin, metres.
 """
 
 from __future__ import annotations
