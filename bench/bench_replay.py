@@ -50,6 +50,7 @@ def _child(code: Path, cond_dir: Path, limit: int | None) -> dict:
             if r["state"] == "downloaded" and r.get("analysis")]  # fmt: skip
     if limit:
         rows = rows[:limit]
+    rows = [_here(r, cond_dir) for r in rows]
     cams = cameras_of(rows)
     layout = load_layout(store, mission)
     truth = json.loads((cond_dir / "truth.geojson").read_text())
@@ -82,6 +83,17 @@ def _child(code: Path, cond_dir: Path, limit: int | None) -> dict:
         "shifts": {str(k): [round(v.dx_m, 4), round(v.dy_m, 4)]
                    for k, v in sorted(res["registrations"].items())},
     }  # fmt: skip
+
+
+def _here(row: dict, cond_dir: Path) -> dict:
+    """The capture row with its file under ``cond_dir`` (the store keeps absolute paths: a
+    copy of a flight's directory would otherwise read, and have the panel masks written
+    beside, the original's images)."""
+    path = Path(row["file_path"])
+    if path.is_relative_to(cond_dir.resolve()) or "data" not in path.parts:
+        return row
+    rel = path.parts[len(path.parts) - 1 - path.parts[::-1].index("data") :]
+    return {**row, "file_path": str(cond_dir.resolve().joinpath(*rel))}
 
 
 def _run(code: Path, cond_dir: Path, limit: int | None) -> dict:

@@ -183,10 +183,25 @@ def observe(
     """The image's panel mask on the fine grid at the reported camera position (x, y)."""
     s = params.step_px
     m = panel_mask(image) if mask is None else mask
-    rows = np.arange(s // 2, image.shape[0], s)
-    cols = np.arange(s // 2, image.shape[1], s)
+    return _observe(image.shape[:2], m[s // 2 :: s, s // 2 :: s], cam, q, rel_alt, x, y, params)
+
+
+def _samples(mask: np.ndarray, s: int) -> np.ndarray:
+    """The panel mask's samples that :func:`observe` bins: rows and columns s // 2 :: s."""
+    return mask[s // 2 :: s, s // 2 :: s]
+
+
+def _observe(
+    shape: tuple[int, int], samples: np.ndarray, cam: Camera, q: Any, rel_alt: float,
+    x: float, y: float, params: RegisterParams,
+) -> _Obs:  # fmt: skip
+    """:func:`observe` of an image of ``shape`` (rows, columns) whose mask's samples
+    (:func:`_samples`) are given."""
+    s = params.step_px
+    rows = np.arange(s // 2, shape[0], s)
+    cols = np.arange(s // 2, shape[1], s)
     east, north = _ground(cam, q, rel_alt, cols + 0.5, rows + 0.5)
-    panel = m[s // 2 :: s, s // 2 :: s].ravel()
+    panel = samples.ravel()
     res, k = params.fine_res, round(params.coarse_res / params.fine_res)
     # cells relative to the camera's own cell (small float32 numbers, then one shift)
     cx, cy = math.floor(x / res), math.floor(y / res)
@@ -252,8 +267,18 @@ def _correlate(big: np.ndarray, small: np.ndarray) -> np.ndarray:
 
 
 def _blocks(a: np.ndarray, k: int) -> np.ndarray:
-    ny, nx = a.shape
-    return a.reshape(ny // k, k, nx // k, k).mean(axis=(1, 3))
+    """Means of the k x k blocks of ``a`` (its shape multiples of k): the k^2 strided views
+    summed (a reshape's ``mean`` over two axes costs ~10x as much at these sizes), in the
+    order of that ``mean`` (along x within each block row, then the rows: the same float32
+    values)."""
+    out = None
+    for i in range(k):
+        row = a[i::k, ::k].copy()
+        for j in range(1, k):
+            row += a[i::k, j::k]
+        out = row if out is None else out + row
+    out /= np.float32(k * k)
+    return out
 
 
 def _coarse(obs: _Obs, lr: LayoutRaster, p: RegisterParams) -> np.ndarray:
@@ -331,17 +356,10 @@ def _viterbi(surfaces: list[np.ndarray], steps: list[int], p: RegisterParams) ->
     acc = p.weight * surfaces[0] - (xx**2 + yy**2) / (2 * p.prior_sigma_m**2)
     back = []
     for surf, d in zip(surfaces[1:], steps, strict=True):
-        best = np.full_like(acc, -np.inf)
-        arg = np.zeros(acc.shape, np.int32)
-        pad = np.pad(acc, d, constant_values=-np.inf)
-        for a in range(-d, d + 1):
-            for b in range(-d, d + 1):
-                cand = pad[d + a : d + a + n, d + b : d + b + n]
-                better = cand > best
-                best = np.where(better, cand, best)
-                arg = np.where(better, (a + d) * (2 * d + 1) + (b + d), arg)
+        best, arg = _window_max(acc, d)
         back.append((arg, d))
-        acc = best + p.weight * surf
+        best += p.weight * surf
+        acc = best
     i, j = np.unravel_index(int(np.argmax(acc)), acc.shape)
     path = [(int(i), int(j))]
     for arg, d in reversed(back):
@@ -349,6 +367,31 @@ def _viterbi(surfaces: list[np.ndarray], steps: list[int], p: RegisterParams) ->
         i, j = i + code // (2 * d + 1) - d, j + code % (2 * d + 1) - d
         path.append((int(i), int(j)))
     return [(a - rc, b - rc) for a, b in reversed(path)]
+
+
+def _window_max(acc: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the maximum of ``acc`` within +-d cells (rows and columns; outside: -inf)
+    and where: code (a + d) (2d + 1) + (b + d) of the offset (a rows, b columns), the first
+    in (a, b) order among equal maxima. Separable: over the columns, then the rows
+    (2 (2d + 1) passes instead of (2d + 1)^2)."""
+    n0, n1 = acc.shape
+    w = 2 * d + 1
+    pad = np.pad(acc, d, constant_values=-np.inf)
+    bx = pad[:, :n1].copy()  # along x, per padded row: best b and its index
+    ax = np.zeros(bx.shape, np.int32)
+    for b in range(1, w):
+        cand = pad[:, b : b + n1]
+        better = cand > bx
+        np.copyto(bx, cand, where=better)
+        ax[better] = b
+    best = bx[:n0].copy()
+    arg = ax[:n0].copy()
+    for a in range(1, w):
+        cand = bx[a : a + n0]
+        better = cand > best
+        np.copyto(best, cand, where=better)
+        np.copyto(arg, ax[a : a + n0] + a * w, where=better)
+    return best, arg
 
 
 MASK_SUFFIX = ".panel.npy"
@@ -361,20 +404,25 @@ def save_mask(image_path: str | Path, mask: np.ndarray) -> None:
         np.save(str(image_path) + MASK_SUFFIX, np.packbits(mask, axis=1))
 
 
-def _image_and_mask(r: Mapping[str, Any], images: Mapping[Any, np.ndarray] | None):
-    """(kelvin image or a stand-in of its shape, panel mask or None, the mask bit-packed as
-    :func:`save_mask` kept it or None) of a capture row."""
+def _image_samples(
+    r: Mapping[str, Any], images: Mapping[Any, np.ndarray] | None, s: int
+) -> tuple[tuple[int, int], np.ndarray]:
+    """(image shape (rows, columns), the panel mask's samples (:func:`_samples`)) of a
+    capture row: from ``images``, else the mask :func:`save_mask` kept beside the file (only
+    the sampled rows unpacked), else the image decoded again."""
     if images is not None:
-        return images[r["id"]], None, None
+        img = images[r["id"]]
+        return img.shape[:2], _samples(panel_mask(img), s)
     side = Path(str(r["file_path"]) + MASK_SUFFIX)
     if side.is_file():
         with contextlib.suppress(OSError, ValueError):
             w = int(((r.get("analysis") or {}).get("size_px") or [0])[0])
             packed = np.load(side) if w else None
-            if packed is not None:
-                mask = np.unpackbits(packed, axis=1, count=w).view(bool)
-                return np.broadcast_to(np.float32(0), mask.shape), mask, packed
-    return load_image(r["file_path"])[0], None, None
+            if packed is not None and packed.ndim == 2 and packed.shape[1] == -(-w // 8):
+                rows = np.unpackbits(packed[s // 2 :: s], axis=1, count=w).view(bool)
+                return (packed.shape[0], w), rows[:, s // 2 :: s]
+    img = load_image(r["file_path"])[0]
+    return img.shape[:2], _samples(panel_mask(img), s)
 
 
 def register_mission(
@@ -396,11 +444,10 @@ def register_mission(
     for r in rows:
         cam = cameras.get(r.get("system"))
         try:
-            img, mask, packed = _image_and_mask(r, images)
-            mask = panel_mask(img) if mask is None else mask
+            shape, samples = _image_samples(r, images, params.step_px)
             x, y = fr.to_local(float(r["lon"]), float(r["lat"]))
-            obs = observe(img, cam, r["q"], float(r["relative_alt"]), float(x), float(y), params,
-                          mask)  # fmt: skip
+            obs = _observe(shape, samples, cam, r["q"], float(r["relative_alt"]), float(x),
+                           float(y), params)  # fmt: skip
         except (GeorefError, ImageError, KeyError, TypeError, ValueError, OSError):
             if r.get("lat") is not None:
                 out[r["id"]] = Registration(0.0, 0.0, 0.0, r["lat"], r["lon"], math.nan,
@@ -408,7 +455,7 @@ def register_mission(
             continue
         t = r.get("time_boot_ms")
         key = (r.get("time_boot_ms") is None, t or 0, r.get("image_index", 0))
-        src = (cam, np.packbits(mask, axis=1) if packed is None else packed, mask.shape)
+        src = (cam, samples, shape)
         per_vehicle.setdefault(r.get("system"), []).append(
             (key, r, obs, _coarse(obs, lr, params), src)
         )
@@ -443,11 +490,9 @@ def register_mission(
 
 def _reobserve(item: tuple, scale: float, p: RegisterParams) -> _Obs:
     """The item's observation with its height above the ground times ``scale``."""
-    _, r, obs, _, (cam, packed, shape) = item
-    mask = np.unpackbits(packed, axis=1, count=shape[1]).view(bool)
-    stand_in = np.broadcast_to(np.float32(0), shape)
-    return observe(stand_in, cam, r["q"], float(r["relative_alt"]) * scale, obs.x, obs.y, p,
-                   mask)  # fmt: skip
+    _, r, obs, _, (cam, samples, shape) = item
+    return _observe(shape, samples, cam, r["q"], float(r["relative_alt"]) * scale, obs.x,
+                    obs.y, p)  # fmt: skip
 
 
 def _altitude_scales(
