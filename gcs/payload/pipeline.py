@@ -273,8 +273,11 @@ def inspect_mission(
         # it moved out of the merge and the view that does not show it contradicts it
         sp = ScreenParams(viewpoint_m=params.merge_min_m)
         fps = footprints_local(placed, cams, lay)
-        at = {r["id"]: lay.frame.to_local(float(r["lon"]), float(r["lat"])) for r in placed
-              if r.get("id") in fps}  # fmt: skip
+        # the camera positions in one projection call (one a row: 0.07 ms each)
+        seen = [r for r in placed if r.get("id") in fps]
+        xs, ys = lay.frame.to_local(np.array([float(r["lon"]) for r in seen] or [0.0]),
+                                    np.array([float(r["lat"]) for r in seen] or [0.0]))  # fmt: skip
+        at = {r["id"]: (float(x), float(y)) for r, x, y in zip(seen, xs, ys, strict=True)}
         found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source
     # the mission's whole analysis after the images' own (registration, merge, screening):

@@ -31,6 +31,7 @@ import contextlib
 import functools
 import itertools
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -138,9 +139,7 @@ class LayoutRaster:
                 t = self.tile
                 tile = self.layout.raster(tj * t * self.res, ti * t * self.res, t, t, self.res)
             else:
-                f = self._tile(ti, tj, 1)
-                n = self.tile // k
-                tile = f.reshape(n, k, n, k).mean(axis=(1, 3), dtype=np.float32)
+                tile = _blocks(self._tile(ti, tj, 1), k)
             self._tiles[(ti, tj, k)] = tile
         return tile
 
@@ -404,6 +403,27 @@ def save_mask(image_path: str | Path, mask: np.ndarray) -> None:
         np.save(str(image_path) + MASK_SUFFIX, np.packbits(mask, axis=1))
 
 
+_HEADER = re.compile(
+    rb"\{'descr': '\|u1', 'fortran_order': False, 'shape': \((\d+), (\d+)\), \}\s*\n"
+)
+
+
+def _load_packed(path: Path) -> np.ndarray:
+    """A mask :func:`save_mask` kept (a 2-D uint8 ``.npy``), read without ``np.load``'s
+    general header parser (a third of a millisecond per image, more than the read); any
+    other ``.npy`` through ``np.load``."""
+    with open(path, "rb") as f:
+        head = f.read(10)
+        if head[:8] == b"\x93NUMPY\x01\x00":
+            m = _HEADER.fullmatch(f.read(int.from_bytes(head[8:10], "little")))
+            if m:
+                ny, nx = int(m[1]), int(m[2])
+                data = np.fromfile(f, np.uint8, ny * nx)
+                if data.size == ny * nx:
+                    return data.reshape(ny, nx)
+    return np.load(path)
+
+
 def _image_samples(
     r: Mapping[str, Any], images: Mapping[Any, np.ndarray] | None, s: int
 ) -> tuple[tuple[int, int], np.ndarray]:
@@ -417,7 +437,7 @@ def _image_samples(
     if side.is_file():
         with contextlib.suppress(OSError, ValueError):
             w = int(((r.get("analysis") or {}).get("size_px") or [0])[0])
-            packed = np.load(side) if w else None
+            packed = _load_packed(side) if w else None
             if packed is not None and packed.ndim == 2 and packed.shape[1] == -(-w // 8):
                 rows = np.unpackbits(packed[s // 2 :: s], axis=1, count=w).view(bool)
                 return (packed.shape[0], w), rows[:, s // 2 :: s]
@@ -441,11 +461,12 @@ def register_mission(
     fr = layout.frame
     per_vehicle: dict[Any, list[tuple]] = {}
     out: dict[Any, Registration] = {}
-    for r in rows:
+    local = _local_positions(rows, fr)
+    for n, r in enumerate(rows):
         cam = cameras.get(r.get("system"))
         try:
             shape, samples = _image_samples(r, images, params.step_px)
-            x, y = fr.to_local(float(r["lon"]), float(r["lat"]))
+            x, y = local[n] if n in local else fr.to_local(float(r["lon"]), float(r["lat"]))
             obs = _observe(shape, samples, cam, r["q"], float(r["relative_alt"]), float(x),
                            float(y), params)  # fmt: skip
         except (GeorefError, ImageError, KeyError, TypeError, ValueError, OSError):
@@ -479,13 +500,37 @@ def register_mission(
             else:
                 fine.append(unit[k] if k in unit else _fine(it[2], lr, params, ci, cj))
         shifts, how = _fuse([f[0] for f in fine], [f[1] for f in fine], times, params)
-        for it, (dx, dy), f, m, sc in zip(items, shifts, fine, how, scales, strict=True):
-            r, obs, surf = it[1], it[2], it[3]
-            lon, lat = fr.to_wgs84(obs.x + dx, obs.y + dy)
+        at = np.array([(it[2].x + dx, it[2].y + dy) for it, (dx, dy) in
+                       zip(items, shifts, strict=True)])  # fmt: skip
+        lons, lats = fr.to_wgs84(at[:, 0], at[:, 1])
+        for it, (dx, dy), f, m, sc, lon, lat in zip(items, shifts, fine, how, scales, lons, lats,
+                                                    strict=True):  # fmt: skip
+            r, surf = it[1], it[3]
             out[r["id"]] = Registration(float(dx), float(dy), 0.0, float(lat), float(lon),
                                         float(surf[rc, rc]), f[2], m,
                                         float(r["relative_alt"]) * (sc - 1.0))  # fmt: skip
     return out
+
+
+def _local_positions(rows: Sequence[Mapping[str, Any]], fr: Any) -> dict[int, tuple]:
+    """Row index -> its reported (x, y) local metres, for the rows with finite lon/lat, in
+    one projection call (one per row cost ~0.07 ms); {} when that call fails (the caller
+    then projects row by row, which reports the bad row)."""
+    at, lons, lats = [], [], []
+    for n, r in enumerate(rows):
+        with contextlib.suppress(KeyError, TypeError, ValueError):
+            lon, lat = float(r["lon"]), float(r["lat"])
+            if math.isfinite(lon) and math.isfinite(lat):
+                at.append(n)
+                lons.append(lon)
+                lats.append(lat)
+    if not at:
+        return {}
+    try:
+        xs, ys = fr.to_local(np.array(lons), np.array(lats))
+    except ValueError:  # PlanningError: out of range
+        return {}
+    return {n: (float(x), float(y)) for n, x, y in zip(at, xs, ys, strict=True)}
 
 
 def _reobserve(item: tuple, scale: float, p: RegisterParams) -> _Obs:

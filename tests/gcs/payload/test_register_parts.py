@@ -54,3 +54,31 @@ def test_the_kept_mask_gives_the_samples_of_the_full_mask(tmp_path):
         shape, samples = reg._image_samples(row, None, s)
         assert shape == (61, 83)
         assert np.array_equal(samples, mask[s // 2 :: s, s // 2 :: s])
+
+
+def test_the_kept_mask_reader_equals_np_load_and_falls_back_for_other_arrays(tmp_path):
+    rng = np.random.default_rng(6)
+    packed = np.packbits(rng.random((37, 90)) > 0.5, axis=1)
+    np.save(tmp_path / "a.npy", packed)
+    out = reg._load_packed(tmp_path / "a.npy")
+    assert out.dtype == np.uint8 and np.array_equal(out, packed)
+    other = rng.random((3, 4, 5)).astype(np.float32)  # not a kept mask: np.load reads it
+    np.save(tmp_path / "b.npy", other)
+    assert np.array_equal(reg._load_packed(tmp_path / "b.npy"), other)
+    (tmp_path / "c.npy").write_bytes((tmp_path / "a.npy").read_bytes()[:-5])  # cut short
+    with pytest.raises(ValueError):
+        reg._load_packed(tmp_path / "c.npy")
+
+
+def test_local_positions_in_one_call_equal_the_row_by_row_ones():
+    from gcs.geo import LocalFrame
+
+    fr = LocalFrame.around([-4.25, -4.24], [50.44, 50.45])
+    rows = [{"lon": -4.245, "lat": 50.443}, {"lon": None, "lat": 50.4}, {"lat": 1.0},
+            {"lon": "-4.241", "lat": 50.449}]  # fmt: skip
+    got = reg._local_positions(rows, fr)
+    assert sorted(got) == [0, 3]
+    for n in (0, 3):
+        assert got[n] == tuple(map(float, fr.to_local(float(rows[n]["lon"]),
+                                                      float(rows[n]["lat"]))))  # fmt: skip
+    assert reg._local_positions([{"lon": 200.0, "lat": 0.0}], fr) == {}  # out of range
