@@ -182,7 +182,8 @@ def observe(
     """The image's panel mask on the fine grid at the reported camera position (x, y)."""
     s = params.step_px
     m = panel_mask(image) if mask is None else mask
-    return _observe(image.shape[:2], m[s // 2 :: s, s // 2 :: s], cam, q, rel_alt, x, y, params)
+    rays = _Rays.of(cam, q, image.shape[:2], s)
+    return _bin(rays, _samples(m, s), rel_alt, x, y, params)
 
 
 def _samples(mask: np.ndarray, s: int) -> np.ndarray:
@@ -190,69 +191,93 @@ def _samples(mask: np.ndarray, s: int) -> np.ndarray:
     return mask[s // 2 :: s, s // 2 :: s]
 
 
-def _observe(
-    shape: tuple[int, int], samples: np.ndarray, cam: Camera, q: Any, rel_alt: float,
-    x: float, y: float, params: RegisterParams,
-) -> _Obs:  # fmt: skip
-    """:func:`observe` of an image of ``shape`` (rows, columns) whose mask's samples
-    (:func:`_samples`) are given."""
-    s = params.step_px
-    rows = np.arange(s // 2, shape[0], s)
-    cols = np.arange(s // 2, shape[1], s)
-    east, north = _ground(cam, q, rel_alt, cols + 0.5, rows + 0.5)
+def _bin(
+    rays: _Rays, samples: np.ndarray, rel_alt: float, x: float, y: float, params: RegisterParams
+) -> _Obs:
+    """The samples put on the ground (``rays`` at ``rel_alt``) and binned (:func:`observe`)."""
+    gx, gy = rays.ground(rel_alt)  # east, north; ours to change
     panel = samples.ravel()
     res, k = params.fine_res, round(params.coarse_res / params.fine_res)
     # cells relative to the camera's own cell (small float32 numbers, then one shift)
     cx, cy = math.floor(x / res), math.floor(y / res)
     fx, fy = np.float32(x / res - cx), np.float32(y / res - cy)
     inv = np.float32(1.0 / res)
-    gx = east.ravel() * inv
+    gx = gx.reshape(-1)
+    gx *= inv
     gx += fx
     np.floor(gx, out=gx)
-    gy = north.ravel() * inv
+    gy = gy.reshape(-1)
+    gy *= inv
     gy += fy
     np.floor(gy, out=gy)
     lo_x, hi_x, lo_y, hi_y = int(gx.min()), int(gx.max()), int(gy.min()), int(gy.max())
     j0, i0 = (cx + lo_x) // k * k, (cy + lo_y) // k * k  # coarse-aligned
     nx = -(-(cx + hi_x + 1 - j0) // k) * k
     ny = -(-(cy + hi_y + 1 - i0) // k) * k
-    # code = 2 (cell index) + panel, in float32 (exact below 2^24: a footprint of 200 m
-    # square; float64 beyond), so that one bincount counts the samples and the panel samples
+    # code = 2 (cell index) + panel, in float32 (integers: exact in any order below 2^24, a
+    # footprint of 200 m square; float64 beyond), so that one bincount counts the samples
+    # and the panel samples
     if 2 * nx * ny >= 2**24:
         gx, gy = gx.astype(np.float64), gy.astype(np.float64)
-    gy += np.float32(cy - i0)
     gy *= np.float32(2 * nx)
-    gx += np.float32(cx - j0)
+    gy += panel
     gx *= np.float32(2.0)
     gy += gx
-    gy += panel
-    both = np.bincount(gy.astype(np.intp), minlength=2 * nx * ny)
-    both = both.astype(np.float32).reshape(-1, 2)  # (ground, panel) samples per cell
+    code = gy.astype(np.intp)
+    code += 2 * nx * (cy - i0) + 2 * (cx - j0)
+    both = np.bincount(code, minlength=2 * nx * ny).reshape(-1, 2)  # (ground, panel) samples
     # (panel - ground) / samples, 0 where none (0 / 1), in float32: no boolean indexing
-    r = both[:, 1] - both[:, 0]
-    cnt = both[:, 0] + both[:, 1]
+    r = np.empty(nx * ny, np.float32)
+    cnt = np.empty(nx * ny, np.float32)
+    np.subtract(both[:, 1], both[:, 0], out=r, casting="unsafe")  # small integers: exact
+    np.add(both[:, 1], both[:, 0], out=cnt, casting="unsafe")
     np.maximum(cnt, 1.0, out=cnt)
     r /= cnt
     return _Obs(r.reshape(ny, nx), i0, j0, float(x), float(y))
 
 
-def _ground(cam: Camera, q: Any, rel_alt: float, u: np.ndarray, v: np.ndarray):
-    """(east, north) metres from the camera's nadir point of pixel columns ``u`` x rows
-    ``v`` (the grid of them, float32): flat ground, the ray convention of
-    :mod:`gcs.payload.georef` evaluated as the renderer does, without per-pixel matrices."""
-    r = rotation_matrix(q).astype(np.float32)
-    f = np.float32(cam.focal_px)
-    a = ((u - cam.width_px / 2) / f).astype(np.float32)[None, :]
-    b = ((v - cam.height_px / 2) / f).astype(np.float32)[:, None]
-    d_n = r[0, 0] + r[0, 1] * a + r[0, 2] * b
-    d_e = r[1, 0] + r[1, 1] * a + r[1, 2] * b
-    d_d = r[2, 0] + r[2, 1] * a + r[2, 2] * b
-    if float(d_d.min()) <= 1e-6:
-        raise GeorefError("part of the image looks at or above the horizon: not registered")
-    if not rel_alt > 0:
-        raise GeorefError(f"the camera is {rel_alt:g} m above home: not registered")
-    t = np.float32(rel_alt) / d_d
-    return t * d_e, t * d_n
+@dataclass
+class _Rays:
+    """The viewing rays of an image's sampled pixels (float32 direction cosines: north, east,
+    down components of the outer sums) at pixel columns ``u`` x rows ``v``: flat ground, the
+    ray convention of :mod:`gcs.payload.georef` evaluated as the renderer does, without
+    per-pixel matrices. Kept per image: a re-observation at another height needs only
+    :meth:`ground`."""
+
+    r: np.ndarray  # (3, 3) float32 rotation
+    a: np.ndarray  # (1, nu) float32: (u - cx) / f
+    b: np.ndarray  # (nv, 1) float32: (v - cy) / f
+
+    @classmethod
+    def of(cls, cam: Camera, q: Any, shape: tuple[int, int], s: int) -> _Rays:
+        """The rays of the pixels (rows, columns) s // 2 :: s of an image of ``shape``."""
+        u = np.arange(s // 2, shape[1], s) + 0.5
+        v = np.arange(s // 2, shape[0], s) + 0.5
+        f = np.float32(cam.focal_px)
+        rays = cls(rotation_matrix(q).astype(np.float32),
+                   ((u - cam.width_px / 2) / f).astype(np.float32)[None, :],
+                   ((v - cam.height_px / 2) / f).astype(np.float32)[:, None])  # fmt: skip
+        r, a, b = rays.r, rays.a, rays.b
+        # the lowest ray is at a corner (the down component is affine in a and b)
+        low = min(float(r[2, 0] + r[2, 1] * a[0, i] + r[2, 2] * b[j, 0])
+                  for i in (0, -1) for j in (0, -1))  # fmt: skip
+        if low <= 1e-6:
+            raise GeorefError("part of the image looks at or above the horizon: not registered")
+        return rays
+
+    def ground(self, rel_alt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(east, north) metres from the camera's nadir point of the sampled pixels at
+        ``rel_alt`` m above flat ground (float32 (nv, nu), new arrays)."""
+        if not rel_alt > 0:
+            raise GeorefError(f"the camera is {rel_alt:g} m above home: not registered")
+        r, a, b = self.r, self.a, self.b
+        d_n = r[0, 0] + r[0, 1] * a + r[0, 2] * b
+        d_e = r[1, 0] + r[1, 1] * a + r[1, 2] * b
+        t = r[2, 0] + r[2, 1] * a + r[2, 2] * b  # down: then the range along the ray
+        np.divide(np.float32(rel_alt), t, out=t)
+        d_e *= t
+        d_n *= t
+        return d_e, d_n
 
 
 def _correlate(big: np.ndarray, small: np.ndarray) -> np.ndarray:
@@ -467,8 +492,8 @@ def register_mission(
         try:
             shape, samples = _image_samples(r, images, params.step_px)
             x, y = local[n] if n in local else fr.to_local(float(r["lon"]), float(r["lat"]))
-            obs = _observe(shape, samples, cam, r["q"], float(r["relative_alt"]), float(x),
-                           float(y), params)  # fmt: skip
+            rays = _Rays.of(cam, r["q"], shape, params.step_px)
+            obs = _bin(rays, samples, float(r["relative_alt"]), float(x), float(y), params)
         except (GeorefError, ImageError, KeyError, TypeError, ValueError, OSError):
             if r.get("lat") is not None:
                 out[r["id"]] = Registration(0.0, 0.0, 0.0, r["lat"], r["lon"], math.nan,
@@ -476,7 +501,7 @@ def register_mission(
             continue
         t = r.get("time_boot_ms")
         key = (r.get("time_boot_ms") is None, t or 0, r.get("image_index", 0))
-        src = (cam, samples, shape)
+        src = (rays, samples)
         per_vehicle.setdefault(r.get("system"), []).append(
             (key, r, obs, _coarse(obs, lr, params), src)
         )
@@ -535,9 +560,8 @@ def _local_positions(rows: Sequence[Mapping[str, Any]], fr: Any) -> dict[int, tu
 
 def _reobserve(item: tuple, scale: float, p: RegisterParams) -> _Obs:
     """The item's observation with its height above the ground times ``scale``."""
-    _, r, obs, _, (cam, samples, shape) = item
-    return _observe(shape, samples, cam, r["q"], float(r["relative_alt"]) * scale, obs.x,
-                    obs.y, p)  # fmt: skip
+    _, r, obs, _, (rays, samples) = item
+    return _bin(rays, samples, float(r["relative_alt"]) * scale, obs.x, obs.y, p)
 
 
 def _altitude_scales(
