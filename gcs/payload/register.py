@@ -187,8 +187,9 @@ def observe(
 
 
 def _samples(mask: np.ndarray, s: int) -> np.ndarray:
-    """The panel mask's samples that :func:`observe` bins: rows and columns s // 2 :: s."""
-    return mask[s // 2 :: s, s // 2 :: s]
+    """The panel mask's samples that :func:`observe` bins: rows and columns s // 2 :: s (a
+    compact copy: a mission keeps them, ~36 KB per image at 640 x 512 and s = 3)."""
+    return np.ascontiguousarray(mask[s // 2 :: s, s // 2 :: s])
 
 
 def _bin(
@@ -465,7 +466,7 @@ def _image_samples(
             packed = _load_packed(side) if w else None
             if packed is not None and packed.ndim == 2 and packed.shape[1] == -(-w // 8):
                 rows = np.unpackbits(packed[s // 2 :: s], axis=1, count=w).view(bool)
-                return (packed.shape[0], w), rows[:, s // 2 :: s]
+                return (packed.shape[0], w), np.ascontiguousarray(rows[:, s // 2 :: s])
     img = load_image(r["file_path"])[0]
     return img.shape[:2], _samples(panel_mask(img), s)
 
