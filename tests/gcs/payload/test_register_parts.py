@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from gcs.payload import register as reg
+from gcs.payload import register_obs as robs
+from gcs.payload import register_scores as rs
 
 
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
@@ -14,7 +16,7 @@ def test_blocks_are_the_block_means_bit_for_bit(k):
     a = rng.integers(-3, 4, (6 * k, 10 * k)) / rng.integers(1, 4, (6 * k, 10 * k))
     a = a.astype(np.float32)
     ref = a.reshape(6, k, 10, k).mean(axis=(1, 3))
-    out = reg._blocks(a, k)
+    out = rs.blocks(a, k)
     assert out.dtype == np.float32 and out.shape == (6, 10)
     assert np.array_equal(out, ref)
 
@@ -38,7 +40,7 @@ def _window_max_reference(acc, d):
 def test_window_max_equals_the_brute_force_ties_included(d):
     rng = np.random.default_rng(d)
     for acc in (rng.normal(size=(17, 23)), rng.integers(0, 3, (17, 23)).astype(float)):
-        best, arg = reg._window_max(acc, d)
+        best, arg = rs.window_max(acc, d)
         ref_best, ref_arg = _window_max_reference(acc, d)
         assert np.array_equal(best, ref_best)
         assert np.array_equal(arg, ref_arg)  # the integer case has many ties
@@ -48,10 +50,10 @@ def test_the_kept_mask_gives_the_samples_of_the_full_mask(tmp_path):
     rng = np.random.default_rng(5)
     mask = rng.random((61, 83)) > 0.5  # a width that is no multiple of 8
     path = tmp_path / "7.png"
-    reg.save_mask(path, mask)
+    robs.save_mask(path, mask)
     row = {"id": 7, "file_path": str(path), "analysis": {"size_px": [83, 61]}}
     for s in (2, 3):
-        shape, samples = reg._image_samples(row, None, s)
+        shape, samples = robs.image_samples(row, None, s)
         assert shape == (61, 83)
         assert np.array_equal(samples, mask[s // 2 :: s, s // 2 :: s])
 
@@ -60,14 +62,14 @@ def test_the_kept_mask_reader_equals_np_load_and_falls_back_for_other_arrays(tmp
     rng = np.random.default_rng(6)
     packed = np.packbits(rng.random((37, 90)) > 0.5, axis=1)
     np.save(tmp_path / "a.npy", packed)
-    out = reg._load_packed(tmp_path / "a.npy")
+    out = robs.load_packed(tmp_path / "a.npy")
     assert out.dtype == np.uint8 and np.array_equal(out, packed)
     other = rng.random((3, 4, 5)).astype(np.float32)  # not a kept mask: np.load reads it
     np.save(tmp_path / "b.npy", other)
-    assert np.array_equal(reg._load_packed(tmp_path / "b.npy"), other)
+    assert np.array_equal(robs.load_packed(tmp_path / "b.npy"), other)
     (tmp_path / "c.npy").write_bytes((tmp_path / "a.npy").read_bytes()[:-5])  # cut short
     with pytest.raises(ValueError):
-        reg._load_packed(tmp_path / "c.npy")
+        robs.load_packed(tmp_path / "c.npy")
 
 
 def test_local_positions_in_one_call_equal_the_row_by_row_ones():
