@@ -84,3 +84,53 @@ def test_local_positions_in_one_call_equal_the_row_by_row_ones():
         assert got[n] == tuple(map(float, fr.to_local(float(rows[n]["lon"]),
                                                       float(rows[n]["lat"]))))  # fmt: skip
     assert reg._local_positions([{"lon": 200.0, "lat": 0.0}], fr) == {}  # out of range
+
+
+@pytest.mark.parametrize("roll, pitch, heading", [(0.0, -90.0, 0.0), (3.0, -80.0, 37.0)])
+def test_the_rays_meet_the_ground_where_georef_puts_the_pixels(roll, pitch, heading):
+    import math
+
+    from gcs.payload.georef import GeorefError, ground_offsets, quaternion_from_euler
+    from gcs.planning.camera import Camera
+
+    cam = Camera("boson640", 640, 512, 7.68, 6.144, 13.6)
+    q = quaternion_from_euler(math.radians(roll), math.radians(pitch), math.radians(heading))
+    rays = robs.Rays.of(cam, q, (512, 640), 3)
+    east, north = rays.ground(35.0)
+    u, v = np.meshgrid(np.arange(1, 640, 3) + 0.5, np.arange(1, 512, 3) + 0.5)
+    ref_n, ref_e = ground_offsets(cam, q, 35.0, u, v)  # float64, normalised rays
+    assert east.shape == (171, 213) and east.dtype == np.float32
+    assert np.abs(east - ref_e).max() < 1e-4 and np.abs(north - ref_n).max() < 1e-4  # metres
+    low = quaternion_from_euler(0.0, math.radians(-5.0), 0.0)  # the top rows see the sky
+    with pytest.raises(GeorefError):
+        robs.Rays.of(cam, low, (512, 640), 3)
+    with pytest.raises(GeorefError):
+        rays.ground(0.0)
+
+
+def test_an_observation_bins_each_sample_into_its_cell():
+    import math
+
+    from gcs.payload.georef import quaternion_from_euler
+    from gcs.payload.register import RegisterParams
+    from gcs.planning.camera import Camera
+
+    p = RegisterParams()
+    cam = Camera("boson640", 640, 512, 7.68, 6.144, 13.6)
+    q = quaternion_from_euler(0.0, -math.pi / 2, 0.4)
+    rays = robs.Rays.of(cam, q, (512, 640), p.step_px)
+    samples = np.random.default_rng(9).random((171, 213)) > 0.4
+    x, y = 103.37, -41.21
+    obs = robs.bin_samples(rays, samples, 30.0, x, y, p)
+    # the reference: each sample's cell by plain float64 arithmetic, then the mean of +-1
+    east, north = rays.ground(30.0)
+    j = np.floor((x + east.astype(np.float64)) / p.fine_res).astype(int) - obs.j0
+    i = np.floor((y + north.astype(np.float64)) / p.fine_res).astype(int) - obs.i0
+    ref_sum = np.zeros(obs.raster.shape)
+    ref_n = np.zeros(obs.raster.shape)
+    np.add.at(ref_sum, (i, j), np.where(samples, 1.0, -1.0))
+    np.add.at(ref_n, (i, j), 1.0)
+    ref = ref_sum / np.maximum(ref_n, 1)
+    # float32 cell arithmetic: a sample on a cell's edge may fall in the next one
+    assert np.mean(np.abs(obs.raster - ref) < 1e-6) > 0.999
+    assert obs.i0 % 2 == 0 and obs.j0 % 2 == 0 and obs.raster.shape[0] % 2 == 0
