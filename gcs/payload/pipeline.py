@@ -275,8 +275,8 @@ def inspect_mission(
         fps = footprints_local(placed, cams, lay)
         # the camera positions in one projection call (one a row: 0.07 ms each)
         seen = [r for r in placed if r.get("id") in fps]
-        xs, ys = lay.frame.to_local(np.array([float(r["lon"]) for r in seen] or [0.0]),
-                                    np.array([float(r["lat"]) for r in seen] or [0.0]))  # fmt: skip
+        xs, ys = lay.frame.to_local(np.array([float(r["lon"]) for r in seen]),
+                                    np.array([float(r["lat"]) for r in seen]))  # fmt: skip
         at = {r["id"]: (float(x), float(y)) for r, x, y in zip(seen, xs, ys, strict=True)}
         found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source

@@ -134,3 +134,17 @@ def test_an_observation_bins_each_sample_into_its_cell():
     # float32 cell arithmetic: a sample on a cell's edge may fall in the next one
     assert np.mean(np.abs(obs.raster - ref) < 1e-6) > 0.999
     assert obs.i0 % 2 == 0 and obs.j0 % 2 == 0 and obs.raster.shape[0] % 2 == 0
+
+
+def test_a_mission_with_a_layout_and_no_usable_image_has_no_findings():
+    from gcs.payload.pipeline import inspect_mission
+
+    ring = [[-4.2440, 50.4430], [-4.2439, 50.4430], [-4.2439, 50.44302], [-4.2440, 50.44302],
+            [-4.2440, 50.4430]]  # fmt: skip
+    props = {"role": "module", "region": "A", "row": 1, "table": 1, "index": 1}
+    geom = {"type": "Polygon", "coordinates": [ring]}
+    doc = {"type": "FeatureCollection",
+           "features": [{"type": "Feature", "geometry": geom, "properties": props}]}  # fmt: skip
+    out = inspect_mission([], {}, None, doc)
+    assert out["findings"] == [] and out["registrations"] == {}
+    assert out["screening"] is not None and out["layout"] is not None
