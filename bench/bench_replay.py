@@ -11,7 +11,11 @@ module id correct, median / p95 error, rejected candidates).
 With ``--old ROOT`` (a checkout of the code to compare with, e.g. ``git worktree add`` or
 ``git archive`` of the base commit) the two are run alternately in child processes, ``--rounds``
 times each, so both see the same machine load; it prints both and the new / old ratio of the
-time per image, and whether the findings are the same (kind, position to 1e-7 deg, module).
+time per image and of the mission's part, and whether the findings are the same (kind,
+position to 1e-7 deg, module) and how far the registration shifts differ.
+
+The analysis writes each image's panel mask beside it (as the service does): run it on a
+copy of the stored flight (``cp -r``); the store's absolute file paths are mapped into DIR.
 
     .venv/bin/python bench/bench_replay.py DIR [--conditions clean,both] [--old ROOT]
         [--rounds 2] [--limit N] [--json out.json]
@@ -146,12 +150,15 @@ def main() -> int:
             new, old = figs[cond]["new"], figs[cond]["old"]
             ratio = new["time_per_image_ms"] / old["time_per_image_ms"]
             figs[cond]["ratio"] = round(ratio, 3)
+            mission = new["mission_cpu_ms"] / old["mission_cpu_ms"]
+            figs[cond]["mission_ratio"] = round(mission, 3)
             same = new["findings"] == old["findings"]
             dshift = max((abs(a - b) for k, v in new["shifts"].items()
                           for a, b in zip(v, old["shifts"].get(k, v), strict=True)),
                          default=0.0)  # fmt: skip
             print(
-                f"  time per image new / old: {ratio:.3f}; same findings: {same}; "
+                f"  time per image new / old: {ratio:.3f} (the mission's part: {mission:.3f}); "
+                f"same findings: {same}; "
                 f"registration shifts differ by <= {dshift:.4f} m"
             )
     if args.json:
