@@ -374,7 +374,7 @@ async def finish_mission(
             out["mission_cpu_ms"]),
         "layout": None if out["layout"] is None else out["layout"].source,
         "rejected": None if screening is None else {
-            k: screening[k] for k in ("candidates", "off_module", "inconsistent")},
+            k: screening[k] for k in ("candidates", "off_module", "inconsistent", "one_sided")},
     }  # fmt: skip
     return {"findings": stored, "coverage": coverage, "summary": summary}
 
