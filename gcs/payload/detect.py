@@ -94,12 +94,14 @@ def _histogram(sample: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np
     are the camera's centi-kelvin steps (float32 c / 100, as :func:`load_image` makes them):
     each distinct value is binned once, weighted by how often it occurs (a few thousand
     values, not the 80,000 samples)."""
-    centi = np.rint(sample * np.float32(100.0))
-    c_lo, c_hi = float(centi.min()), float(centi.max())
+    centi = np.multiply(sample, np.float32(100.0))
+    np.rint(centi, out=centi)
+    # rint(100 x) does not decrease with x: its extremes are those of the sample's extremes
+    c_lo, c_hi = (float(np.rint(np.float32(x) * np.float32(100.0))) for x in (lo, hi))
     if sample.dtype == np.float32 and c_lo >= 0 and c_hi < 65536 and c_hi - c_lo < 20000:
         steps = np.divide(centi, np.float32(100.0), dtype=np.float32)
         if np.array_equal(steps, sample):  # every value is exactly its centi-kelvin step
-            occurs = np.bincount((centi - np.float32(c_lo)).astype(np.intp))
+            occurs = np.bincount(centi.astype(np.intp))[int(c_lo) :]
             which = np.flatnonzero(occurs)
             values = np.divide(which + c_lo, np.float32(100.0), dtype=np.float32)
             counts, edges = np.histogram(values, 256, (lo, hi), weights=occurs[which])
@@ -109,9 +111,13 @@ def _histogram(sample: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np
 
 def _block_medians(values: np.ndarray, valid: np.ndarray, min_count: int) -> np.ndarray:
     """Median over the last axis of the `valid` entries; NaN where fewer than `min_count`."""
-    filled = np.where(valid, values, np.inf)
+    return _sorted_medians(np.where(valid, values, np.inf), valid.sum(axis=-1), min_count)
+
+
+def _sorted_medians(filled: np.ndarray, n: np.ndarray, min_count: int) -> np.ndarray:
+    """:func:`_block_medians` of ``filled`` (the valid entries, +inf for the others; sorted
+    in place) and ``n`` (the number of valid entries of each)."""
     filled.sort(axis=-1)
-    n = valid.sum(axis=-1)
     lo = np.clip((n - 1) // 2, 0, None)[..., None]
     hi = np.clip(n // 2, 0, None)[..., None]
     med = 0.5 * (np.take_along_axis(filled, lo, -1) + np.take_along_axis(filled, hi, -1))[..., 0]
@@ -155,10 +161,13 @@ def background(
         pad = np.zeros((ny * bs, nx * bs), dtype=bool)
         pad[: sub.shape[0], : sub.shape[1]] = msk
         sub, msk = img, pad
-    # (the strided views split into tiles as they are: one copy each, by the last reshape)
-    tiles = sub.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
-    tmask = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
-    first = _block_medians(tiles, tmask, int(params.block_min_fraction * bs * bs))
+    # the tiles' panel pixels (+inf elsewhere) from the strided views in one pass, split into
+    # tiles by the last reshape (one copy), sorted in place; the counts from the tiled mask
+    # (a sum over two strided axes is twice as slow as the copy and a sum over the last one)
+    filled = np.where(msk, sub, np.float32(np.inf))
+    tiles = filled.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
+    count = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs).sum(-1)
+    first = _sorted_medians(tiles, count, int(params.block_min_fraction * bs * bs))
     good = np.isfinite(first)
     if not good.any():
         vals = image_k[mask] if mask.any() else image_k.ravel()
@@ -174,8 +183,14 @@ def background(
     # each distinct window's median once (a third of them at 640 x 512), then spread out
     uy, iy = np.unique(iy, return_inverse=True)
     ux, ix = np.unique(ix, return_inverse=True)
-    win = win[np.ix_(uy, ux)].reshape(len(uy), len(ux), wy * wx)
-    second = _block_medians(win, np.isfinite(win), 1)[iy][:, ix]
+    win = win[np.ix_(uy, ux)].reshape(len(uy), len(ux), wy * wx)  # a copy: sorted in place
+    # NaN (a tile without its median) sorts last, as +inf would; the windows' counts of tiles
+    # with a median from the integral image of those tiles (no pass over the windows)
+    ii = np.zeros((ny + 1, nx + 1), dtype=np.intp)
+    ii[1:, 1:] = good.cumsum(0).cumsum(1)
+    top, bot, left, right = ii[uy], ii[uy + wy], ux, ux + wx
+    count = bot[:, right] - top[:, right] - bot[:, left] + top[:, left]
+    second = _sorted_medians(win, count, 1)[iy][:, ix]
     holes = ~np.isfinite(second)
     if holes.any():  # no panel tile within a window: nearest tile that has one
         idx = ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
@@ -303,7 +318,7 @@ def _split(
             continue
         blob = part & (smooth >= params.area_fraction * vals.max())
         out.append(blob)
-        if depth > 1 and part.sum() - blob.sum() >= 2 * params.min_area_px:
+        if depth > 1 and np.count_nonzero(part) - np.count_nonzero(blob) >= 2 * params.min_area_px:
             out.extend(_split(part, blob, smooth, seed_t, params, depth - 1))
     return out
 
@@ -330,7 +345,7 @@ def detect(
     mask = panel_mask(image_k, params) if mask is None else mask
     if mask.shape != image_k.shape:
         raise ImageError(f"the panel mask is {mask.shape}, the image {image_k.shape}")
-    if mask.sum() < params.min_area_px:
+    if np.count_nonzero(mask) < params.min_area_px:
         return []
     bg = background(image_k, mask, gsd_m=gsd_m, params=params)
     # the residual, 0 off the panel, written into the middle of the box filter's padded input

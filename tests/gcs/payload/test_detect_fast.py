@@ -62,3 +62,62 @@ def test_box_of_a_padded_buffer_is_the_plain_box(k):
     assert np.array_equal(D._box_padded(p, k), want)
     assert np.array_equal(D._box(a, k), want)
     assert np.array_equal(p[r:-r, r:-r], a)  # the image in the middle is left as it was
+
+
+def _background_plain(image_k, mask, gsd_m, params):
+    """The two-scale background the plain way: tiles and windows copied out, NaN / mask
+    tested on the copies, rows gathered (the detector's arithmetic, in its order)."""
+    from scipy import ndimage
+
+    h, w = image_k.shape
+    b = params.block_px
+    window_px = max(params.window_m / gsd_m, 2 * b) if gsd_m else params.window_px
+    nb = max(1, round(window_px / b))
+    nb += 1 - nb % 2
+    ny, nx = -(-h // b), -(-w // b)
+    s = 2 if b % 2 == 0 and b >= 8 else 1
+    bs = b // s
+    sub = np.zeros((ny * bs, nx * bs), dtype=np.float32)
+    msk = np.zeros((ny * bs, nx * bs), dtype=bool)
+    sub[: -(-h // s), : -(-w // s)] = image_k[::s, ::s]
+    msk[: -(-h // s), : -(-w // s)] = mask[::s, ::s]
+    tiles = sub.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
+    tmask = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
+    first = D._block_medians(tiles, tmask, int(params.block_min_fraction * bs * bs))
+    wy, wx = min(nb, ny), min(nb, nx)
+    win = np.lib.stride_tricks.sliding_window_view(first, (wy, wx))
+    iy = np.clip(np.arange(ny) - wy // 2, 0, ny - wy)
+    ix = np.clip(np.arange(nx) - wx // 2, 0, nx - wx)
+    win = win[iy][:, ix].reshape(ny, nx, wy * wx)
+    second = D._block_medians(win, np.isfinite(win), 1)
+    holes = ~np.isfinite(second)
+    if holes.any():
+        idx = ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
+        second = second[idx[0], idx[1]]
+    g = second.astype(np.float32)
+    i0, t = D._lerp_index(w, nx, b)
+    g = g[:, i0] * (1 - t) + g[:, i0 + 1] * t
+    j0, t = D._lerp_index(h, ny, b)
+    return _lerp_rows_plain(g, j0, t)
+
+
+@pytest.mark.parametrize(
+    ("shape", "gsd"), [((512, 640), 0.016), ((512, 640), None), ((83, 97), 0.03), ((64, 70), None)]
+)
+def test_background_is_the_plain_two_scale_median(shape, gsd):
+    from tests.gcs.payload.test_detect import four_kinds_scene
+
+    params = D.DetectParams()
+    rng = np.random.default_rng(7)
+    if shape == (512, 640):
+        image = four_kinds_scene(angle=17.0, seed=3).render(0.0, 0.0, 20.0, heading_deg=30.0)
+    else:
+        image = rng.normal(300.0, 3.0, shape).astype(np.float32)
+    image = np.round(image * 100).astype(np.float32) / np.float32(100)
+    mask = D.panel_mask(image, params)
+    if not mask.any() or mask.all():
+        mask = rng.random(shape) < 0.4  # a patchy mask: tiles and windows without panel
+    mask[:, : shape[1] // 2] = False  # no panel in the left half: windows without a median
+    want = _background_plain(image, mask, gsd, params)
+    got = D.background(image, mask, gsd_m=gsd, params=params)
+    assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
