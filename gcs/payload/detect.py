@@ -50,6 +50,7 @@ import numpy as np
 from scipy import ndimage
 
 from gcs.payload.detect_types import Detection, DetectParams
+from gcs.payload.fastmedian import median
 from gcs.payload.images import ImageError, load_image
 
 __all__ = [
@@ -204,45 +205,13 @@ def background(
         g = np.repeat(g, w, axis=1)
     if ny > 1:
         j0, s = _lerp_index(h, ny, b)
-        return _lerp_rows(g, j0, s)
+        out = g[j0]  # rows gathered (copies), then blended in place: two image-sized arrays
+        out *= (1 - s)[:, None]
+        below = g[j0 + 1]
+        below *= s[:, None]
+        out += below
+        return out
     return np.repeat(g, h, axis=0)
-
-
-def _lerp_rows(g: np.ndarray, j0: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Rows ``g[j0] * (1 - s) + g[j0 + 1] * s`` (float32, (len(j0), W)), the same products
-    and sums as gathering the rows would give (same bits), without the two gathered copies:
-    between the outer tile centres the rows come in runs of one ``j0`` (a tile's height), each
-    run the same weights, so each run is the broadcast blend of two rows of ``g``."""
-    h, w = len(j0), g.shape[1]
-    out = np.empty((h, w), dtype=np.float32)
-    t0 = (1 - s)[:, None]
-    t1 = s[:, None]
-    # runs of equal j0: [starts[i], starts[i + 1])
-    starts = np.flatnonzero(np.r_[True, j0[1:] != j0[:-1]])
-    bounds = [*starts.tolist(), h]
-    lens = np.diff(bounds)
-    # the interior runs all as long (and the same weights): one 3-D broadcast for them
-    a, z = (1, len(lens) - 1) if len(lens) > 2 else (0, 0)
-    if z > a and (lens[a:z] == lens[a]).all():
-        n, lr = z - a, int(lens[a])
-        r0, r1 = bounds[a], bounds[z]
-        ww = t0[r0:r1].reshape(n, lr, 1)
-        if (ww == ww[:1]).all() and (t1[r0:r1].reshape(n, lr, 1) == t1[r0 : r0 + lr]).all():
-            rows = j0[r0:r1:lr]
-            blk = out[r0:r1].reshape(n, lr, w)
-            np.multiply(g[rows][:, None, :], t0[r0 : r0 + lr][None], out=blk)
-            blk += g[rows + 1][:, None, :] * t1[r0 : r0 + lr][None]
-            runs = [*range(a), *range(z, len(lens))]
-        else:
-            runs = range(len(lens))
-    else:
-        runs = range(len(lens))
-    for i in runs:
-        r0, r1 = bounds[i], bounds[i + 1]
-        j = int(j0[r0])
-        np.multiply(g[j], t0[r0:r1], out=out[r0:r1])
-        out[r0:r1] += g[j + 1] * t1[r0:r1]
-    return out
 
 
 def _box(a: np.ndarray, k: int) -> np.ndarray:
@@ -294,7 +263,7 @@ def _ring_level(
     inner = ndimage.binary_dilation(blob, _EIGHT, iterations=r0)
     ring = outer & ~inner & free[v0:v1, u0:u1]
     vals = resid[v0:v1, u0:u1][ring]
-    return float(np.median(vals)) if len(vals) >= params.min_area_px else 0.0
+    return float(median(vals, overwrite=True)) if len(vals) >= params.min_area_px else 0.0
 
 
 def _split(
@@ -358,12 +327,13 @@ def detect(
     # 640 x 512 image are plenty for a median, and four medians of all of them cost 3 ms
     st = 4 if min(h, w) >= 256 else 2
     sample = smooth[::st, ::st][mask[::st, ::st]]
-    med = float(np.median(sample))
-    sigma = 1.4826 * float(np.median(np.abs(sample - med))) or 1e-3
+    med = float(median(sample, overwrite=True))  # (gcs.payload.fastmedian: np.median, 3x faster)
+    sigma = 1.4826 * float(median(np.abs(sample - med), overwrite=True)) or 1e-3
     # pixel-scale noise of the smoothed residual, from what the smoothing took out
     k2 = params.smooth_px**2
     fine = (resid[::st, ::st] - smooth[::st, ::st])[mask[::st, ::st]] if k2 > 1 else sample
-    noise = 1.4826 * float(np.median(np.abs(fine - np.median(fine)))) / math.sqrt(max(k2 - 1, 1))
+    spread = median(np.abs(fine - median(fine, overwrite=True)), overwrite=True)
+    noise = 1.4826 * float(spread) / math.sqrt(max(k2 - 1, 1))
     strong_t = max(params.seed_sigma * sigma, params.seed_min_k)
     local_t = max(params.local_sigma * noise, params.local_min_k)
     seed_t = min(strong_t, local_t)

@@ -30,6 +30,7 @@ import numpy as np
 from gcs.errors import GCSError, NotFoundError
 from gcs.geo import LocalFrame
 from gcs.payload.detect import DetectParams, detect, panel_mask
+from gcs.payload.fastmedian import median
 from gcs.payload.findings import ClassifyParams, build_findings
 from gcs.payload.georef import footprint, pixel_to_ground
 from gcs.payload.heap import keep_freed_blocks
@@ -109,7 +110,7 @@ def analyse_image(
         "gsd_m": gsd,
         "size_px": [cam.width_px, cam.height_px],
         "camera": cam.to_dict(),
-        "background_k": float(np.median(image[::4, ::4])),
+        "background_k": float(median(image[::4, ::4].ravel(), overwrite=True)),
         "timing_ms": {k: round(v, 3) for k, v in timing.items()},
     }
     return {"footprint": [list(p) for p in ring], "analysis": analysis}

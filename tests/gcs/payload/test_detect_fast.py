@@ -18,26 +18,6 @@ def _lerp_rows_plain(g: np.ndarray, j0: np.ndarray, s: np.ndarray) -> np.ndarray
     return out
 
 
-@pytest.mark.parametrize(("h", "block"), [(512, 16), (500, 16), (48, 16), (33, 8), (7, 4)])
-def test_lerp_rows_is_the_gathered_blend(h, block):
-    rng = np.random.default_rng(h)
-    ny = -(-h // block)
-    g = (rng.normal(300.0, 5.0, (ny, 37))).astype(np.float32)
-    j0, s = D._lerp_index(h, ny, block)
-    want = _lerp_rows_plain(g, j0, s)
-    got = D._lerp_rows(g, j0, s)
-    assert got.dtype == np.float32 and got.shape == want.shape
-    assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
-
-
-def test_lerp_rows_with_uneven_runs_takes_the_general_path():
-    rng = np.random.default_rng(1)
-    g = rng.normal(0.0, 1.0, (5, 9)).astype(np.float32)
-    j0 = np.array([0, 0, 1, 1, 1, 2, 2, 3, 3, 3, 3], dtype=np.intp)
-    s = rng.random(len(j0)).astype(np.float32)
-    assert np.array_equal(D._lerp_rows(g, j0, s), _lerp_rows_plain(g, j0, s))
-
-
 def _box_plain(a: np.ndarray, k: int) -> np.ndarray:
     """The k x k mean by shifted sums of the edge-padded image, in the detector's order."""
     h, w = a.shape
