@@ -342,25 +342,31 @@ def detect(
     seeds = (smooth > seed_t) & grow
     if not seeds.any():  # nothing to grow from: no need to label the components (~2 ms)
         return []
-    labels, n = ndimage.label(grow, structure=_EIGHT)
+    # the grown pixels (a few per cent of the image), in raster order, and their bounding box:
+    # the components are labelled in that box only (a third of the image less, typically:
+    # ndimage.label numbers them in raster order, the same numbers as in the whole image)
+    vv, uu = np.divmod(np.flatnonzero(grow), w)
+    v0, v1, u0, u1 = int(vv[0]), int(vv[-1]) + 1, int(uu.min()), int(uu.max()) + 1
+    box = (slice(v0, v1), slice(u0, u1))
+    labels, n = ndimage.label(grow[box], structure=_EIGHT)  # box coordinates
     seeded = np.zeros(n + 1, dtype=bool)
-    seeded[labels[seeds]] = True
+    seeded[labels[seeds[box]]] = True
     seeded[0] = False
     if not seeded.any():
         return []
-    # the pixels of the seeded components, in raster order: of the grown pixels only (a few
-    # per cent of the image), not a lookup of every label of the image
-    flat = np.flatnonzero(grow)  # = labels' non-zero pixels (a bool scan: 2.5x faster)
-    lab = labels.ravel()[flat]
+    # the pixels of the seeded components, not a lookup of every label of the image
+    lab = labels[vv - v0, uu - u0]
     sel = seeded[lab]
-    flat, lab = flat[sel], lab[sel]
-    vv, uu = np.divmod(flat, w)
+    vv, uu, lab = vv[sel], uu[sel], lab[sel]
     sm = smooth[vv, uu]
     peak = np.full(n + 1, -np.inf)
     np.maximum.at(peak, lab, sm)
     keep = sm >= params.area_fraction * peak[lab]  # the blob: at least half its peak
     edge = np.zeros(n + 1, dtype=bool)  # the grown component reaches the image border
-    edge[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
+    sides = [labels[0]] * (v0 == 0) + [labels[-1]] * (v1 == h)
+    sides += [labels[:, 0]] * (u0 == 0) + [labels[:, -1]] * (u1 == w)
+    if sides:
+        edge[np.concatenate(sides)] = True
     grown = np.bincount(lab, minlength=n + 1)
     kept = np.bincount(lab[keep], minlength=n + 1)
     nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
@@ -379,7 +385,11 @@ def detect(
         extra_v, extra_u, extra_l, extra_p, extra_e = [], [], [], [], []
         for k in nested:
             sl = (slice(int(gv0[k]), int(gv1[k])), slice(int(gu0[k]), int(gu1[k])))
-            comp = labels[sl] == k
+            in_box = (
+                slice(sl[0].start - v0, sl[0].stop - v0),
+                slice(sl[1].start - u0, sl[1].stop - u0),
+            )
+            comp = labels[in_box] == k
             core = np.zeros_like(comp)
             sel = lab == k
             core[vv[sel] - sl[0].start, uu[sel] - sl[1].start] = True

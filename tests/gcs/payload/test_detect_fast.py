@@ -101,3 +101,23 @@ def test_background_is_the_plain_two_scale_median(shape, gsd):
     want = _background_plain(image, mask, gsd, params)
     got = D.background(image, mask, gsd_m=gsd, params=params)
     assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
+
+
+def test_labels_in_the_grown_pixels_box_are_the_whole_images():
+    """detect labels the grown pixels in their bounding box only: ndimage.label numbers the
+    components in raster order, so the numbers are those of the whole image."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(2)
+    eight = np.ones((3, 3), dtype=bool)
+    for _ in range(60):
+        grow = ndimage.binary_dilation(rng.random((90, 120)) < 0.01, eight, int(rng.integers(3)))
+        grow[: int(rng.integers(0, 20))] = False
+        grow[:, int(rng.integers(100, 121)) :] = False
+        if not grow.any():
+            continue
+        rows, cols = np.flatnonzero(grow.any(axis=1)), np.flatnonzero(grow.any(axis=0))
+        box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        whole, n = ndimage.label(grow, structure=eight)
+        part, m = ndimage.label(grow[box], structure=eight)
+        assert m == n and np.array_equal(part, whole[box])
