@@ -28,7 +28,6 @@ from pyproj import Geod
 from gcs.errors import GCSError
 from gcs.geo import LocalFrame, check_lonlat
 from gcs.planning.camera import Camera
-from gcs.planning.geometry import signed_area
 
 __all__ = [
     "GeorefError",
@@ -239,7 +238,7 @@ def footprint(
             pts.append(a + t * (b - a))
     uv = np.asarray(pts)
     north, east = ground_offsets(camera, q, rel_alt, uv[:, 0], uv[:, 1], max_range)
-    if signed_area(np.column_stack([east, north])) < 0:
+    if _signed_area(east, north) < 0:
         east, north = east[::-1], north[::-1]
     glon, glat = _place(frame, lat, lon, east, north)
     ring = [(float(a), float(b)) for a, b in zip(glon, glat, strict=True)]
@@ -261,6 +260,26 @@ def _unit(q: Any) -> tuple[float, float, float, float]:
         raise GeorefError("the quaternion is zero; the camera attitude is unknown")
     w, x, y, z = (arr / n).tolist()
     return w, x, y, z
+
+
+def _check_position(lon: Any, lat: Any) -> None:
+    """:func:`gcs.geo.check_lonlat` of a camera position; a plain pair of numbers in range is
+    told in a few comparisons (the general check's numpy calls were a tenth of the image's
+    georeferencing)."""
+    if not (
+        isinstance(lon, int | float)
+        and isinstance(lat, int | float)
+        and -180.0 <= lon <= 180.0
+        and -90.0 <= lat <= 90.0
+    ):
+        check_lonlat(lon, lat, "position")  # NaN and every other case: its own error
+
+
+def _signed_area(x: np.ndarray, y: np.ndarray) -> float:
+    """Shoelace area of the ring of points (x, y) (m²): > 0 counter-clockwise (as
+    :func:`gcs.planning.geometry.signed_area`, in plain floats for a footprint's few points)."""
+    xs, ys = x.tolist(), y.tolist()
+    return 0.5 * sum(xs[i - 1] * ys[i] - xs[i] * ys[i - 1] for i in range(len(xs)))
 
 
 def _height(rel_alt: Any) -> float:
@@ -299,7 +318,7 @@ def _place(
     Without a frame: the WGS84 geodesic of that azimuth and length, which is exactly the
     azimuthal equidistant frame centred on the camera (``gcs.geo.LocalFrame``), without
     building a projection per image."""
-    check_lonlat(lon, lat, "position")
+    _check_position(lon, lat)
     if frame is None:
         e, n = np.asarray(east, dtype=float), np.asarray(north, dtype=float)
         az = np.degrees(np.arctan2(e, n))
@@ -315,7 +334,7 @@ def _offsets(
     frame: LocalFrame | None, lat: float, lon: float, glat: Any, glon: Any
 ) -> tuple[np.ndarray, np.ndarray]:
     """True (east, north) metres from (lat, lon) to ground points (degrees)."""
-    check_lonlat(lon, lat, "position")
+    _check_position(lon, lat)
     ga, go = np.asarray(glat, dtype=float), np.asarray(glon, dtype=float)
     check_lonlat(go, ga, "ground")
     if frame is None:

@@ -1,12 +1,12 @@
-"""The shortcuts of gcs.payload.detect give the same bits as the plain computations they
-replace (the plain ones are written out here as the reference)."""
+"""The shortcuts of gcs.payload.detect and detect_background give the same bits as the plain
+computations they replace (the plain ones are written out here as the reference)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gcs.payload import detect as D
+from gcs.payload import detect_background as D
 
 
 def _lerp_rows_plain(g: np.ndarray, j0: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -187,3 +187,21 @@ def test_same_convention_as_the_emulator_renderer():
         north, east = ground_offsets(cam, q, ALT, cols + 0.5, rows + 0.5)  # pixel centres
         assert east == pytest.approx(x[rows, cols], abs=2e-3)  # the renderer works in float32
         assert north == pytest.approx(y[rows, cols], abs=2e-3)
+
+
+def test_footprint_orientation_and_position_checks_of_the_shortcuts():
+    """georef's own shoelace and position check agree with gcs.planning / gcs.geo's."""
+    from gcs.errors import PlanningError
+    from gcs.payload import georef as G
+    from gcs.planning.geometry import signed_area
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        x, y = rng.normal(0, 20, 4), rng.normal(0, 20, 4)
+        want = signed_area(np.column_stack([x, y]))
+        assert G._signed_area(x, y) == pytest.approx(want, rel=1e-12, abs=1e-9)
+    G._check_position(-4.2, 50.4)
+    G._check_position(np.float64(180.0), -90)
+    for lon, lat in [(float("nan"), 50.0), (-4.2, 91.0), (181.0, 0.0), ("x", 1.0), (0.0, np.inf)]:
+        with pytest.raises(PlanningError):
+            G._check_position(lon, lat)

@@ -111,7 +111,7 @@ def test_a_damaged_png_is_a_clear_error():
 
 
 def test_the_panel_masks_histogram_is_numpys():
-    from gcs.payload.detect import _histogram
+    from gcs.payload.detect_background import _histogram
 
     centi = _scene(3)
     kelvin = load_image(encode_grey16(centi, {}))[0].ravel()  # centi-kelvin steps: fast path
