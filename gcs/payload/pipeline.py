@@ -110,7 +110,7 @@ def analyse_image(
         "gsd_m": gsd,
         "size_px": [cam.width_px, cam.height_px],
         "camera": cam.to_dict(),
-        "background_k": float(median(image[::4, ::4].ravel(), overwrite=True)),
+        "background_k": float(median(image[::4, ::4].ravel())),
         "timing_ms": {k: round(v, 3) for k, v in timing.items()},
     }
     return {"footprint": [list(p) for p in ring], "analysis": analysis}
