@@ -152,13 +152,40 @@ def background(
         g = np.repeat(g, w, axis=1)
     if ny > 1:
         j0, s = _lerp_index(h, ny, b)
-        out = g[j0]  # rows gathered (copies), then blended in place: two image-sized arrays
-        out *= (1 - s)[:, None]
-        below = g[j0 + 1]
-        below *= s[:, None]
-        out += below
-        return out
+        return _blend_rows(g, j0, s)
     return np.repeat(g, h, axis=0)
+
+
+def _blend_rows(g: np.ndarray, j0: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Rows ``g[j0] (1 - s) + g[j0 + 1] s`` (float32, (len(j0), W)): the products and the
+    sum of gathering the rows and blending them (same bits), in three passes over the image
+    instead of five: between the outer tile centres the rows come in runs of one ``j0`` with
+    the same weights in each run, blended by broadcasting from ``g`` without gathering it."""
+    h, w = len(j0), g.shape[1]
+    t0, t1 = (1 - s)[:, None], s[:, None]
+    out = np.empty((h, w), dtype=np.float32)
+    cuts = [0, *(np.flatnonzero(j0[1:] != j0[:-1]) + 1).tolist(), h]
+    lens = np.diff(cuts)
+    a, z = 1, len(lens) - 1  # the interior runs (the outer ones are half as long)
+    n, run = z - a, int(lens[a]) if len(lens) > 2 else 0
+    r0, r1 = cuts[a], cuts[z]
+    regular = n > 1 and (lens[a:z] == run).all()
+    if regular:
+        w0, w1 = t0[r0:r1].reshape(n, run, 1), t1[r0:r1].reshape(n, run, 1)
+        regular = bool((w0 == w0[:1]).all() and (w1 == w1[:1]).all())
+    if not regular:
+        r0 = r1 = 0
+    else:
+        rows = j0[r0:r1:run]
+        blk = out[r0:r1].reshape(n, run, w)
+        np.multiply(g[rows][:, None, :], t0[r0 : r0 + run], out=blk)
+        blk += g[rows + 1][:, None, :] * t1[r0 : r0 + run]
+    for a0, a1 in ((0, r0), (r1, h)):  # the rest: gathered
+        if a1 > a0:
+            part = out[a0:a1]
+            np.multiply(g[j0[a0:a1]], t0[a0:a1], out=part)
+            part += g[j0[a0:a1] + 1] * t1[a0:a1]
+    return out
 
 
 def _box(a: np.ndarray, k: int) -> np.ndarray:

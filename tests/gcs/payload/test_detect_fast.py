@@ -121,3 +121,20 @@ def test_labels_in_the_grown_pixels_box_are_the_whole_images():
         whole, n = ndimage.label(grow, structure=eight)
         part, m = ndimage.label(grow[box], structure=eight)
         assert m == n and np.array_equal(part, whole[box])
+
+
+@pytest.mark.parametrize(
+    ("h", "block"), [(512, 16), (500, 16), (48, 16), (33, 8), (7, 4), (40, 40)]
+)
+def test_blend_rows_is_the_gathered_blend(h, block):
+    rng = np.random.default_rng(h)
+    ny = max(-(-h // block), 2)
+    g = rng.normal(300.0, 5.0, (ny, 37)).astype(np.float32)
+    j0, s = D._lerp_index(h, ny, block)
+    want = _lerp_rows_plain(g, j0, s)
+    got = D._blend_rows(g, j0, s)
+    assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32))
+    j0 = np.array([0, 0, 1, 1, 1, 2, 2, 3, 3, 3, 3])  # uneven runs: gathered throughout
+    s = rng.random(len(j0)).astype(np.float32)
+    assert np.array_equal(D._blend_rows(g[:1].repeat(5, 0) + 1, j0, s),
+                          _lerp_rows_plain(g[:1].repeat(5, 0) + 1, j0, s))  # fmt: skip
