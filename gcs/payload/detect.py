@@ -49,7 +49,9 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from gcs.payload.detect_background import _box_padded, background, panel_mask
 from gcs.payload.detect_types import Detection, DetectParams
+from gcs.payload.fastmedian import median
 from gcs.payload.images import ImageError, load_image
 
 __all__ = [
@@ -63,163 +65,6 @@ __all__ = [
 ]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
-
-
-def panel_mask(image_k: np.ndarray, params: DetectParams = DetectParams()) -> np.ndarray:
-    """Boolean (H, W): True on panel pixels (the warm Otsu class), see the module docstring."""
-    sample = image_k[::2, ::2].ravel()
-    lo, hi = float(sample.min()), float(sample.max())
-    if not hi > lo:
-        return np.full(image_k.shape, params.unimodal == "panel")
-    counts, edges = _histogram(sample, lo, hi)
-    centres = 0.5 * (edges[:-1] + edges[1:])
-    w0 = np.cumsum(counts).astype(float)
-    m0 = np.cumsum(counts * centres)
-    total, mtotal = w0[-1], m0[-1]
-    w1 = total - w0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mean0 = m0 / w0
-        mean1 = (mtotal - m0) / w1
-        between = w0 * w1 * (mean0 - mean1) ** 2
-    between[~np.isfinite(between)] = -1.0
-    k = int(np.argmax(between))
-    frac = min(w0[k], w1[k]) / total
-    if mean1[k] - mean0[k] < params.panel_contrast_k or frac < params.panel_min_fraction:
-        return np.full(image_k.shape, params.unimodal == "panel")
-    return image_k > edges[k + 1]
-
-
-def _histogram(sample: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-    """``np.histogram(sample, 256, (lo, hi))``, the same counts for less work when the values
-    are the camera's centi-kelvin steps (float32 c / 100, as :func:`load_image` makes them):
-    each distinct value is binned once, weighted by how often it occurs (a few thousand
-    values, not the 80,000 samples)."""
-    centi = np.rint(sample * np.float32(100.0))
-    c_lo, c_hi = float(centi.min()), float(centi.max())
-    if sample.dtype == np.float32 and c_lo >= 0 and c_hi < 65536 and c_hi - c_lo < 20000:
-        steps = np.divide(centi, np.float32(100.0), dtype=np.float32)
-        if np.array_equal(steps, sample):  # every value is exactly its centi-kelvin step
-            occurs = np.bincount((centi - np.float32(c_lo)).astype(np.intp))
-            which = np.flatnonzero(occurs)
-            values = np.divide(which + c_lo, np.float32(100.0), dtype=np.float32)
-            counts, edges = np.histogram(values, 256, (lo, hi), weights=occurs[which])
-            return counts.astype(np.intp), edges
-    return np.histogram(sample, bins=256, range=(lo, hi))
-
-
-def _block_medians(values: np.ndarray, valid: np.ndarray, min_count: int) -> np.ndarray:
-    """Median over the last axis of the `valid` entries; NaN where fewer than `min_count`."""
-    filled = np.where(valid, values, np.inf)
-    filled.sort(axis=-1)
-    n = valid.sum(axis=-1)
-    lo = np.clip((n - 1) // 2, 0, None)[..., None]
-    hi = np.clip(n // 2, 0, None)[..., None]
-    med = 0.5 * (np.take_along_axis(filled, lo, -1) + np.take_along_axis(filled, hi, -1))[..., 0]
-    return np.where(n >= max(min_count, 1), med, np.nan)
-
-
-def _lerp_index(n_out: int, n_in: int, block: int) -> tuple[np.ndarray, np.ndarray]:
-    """Indexes i0 and weights t: linear interpolation from tile centres to pixel centres,
-    value = g[i0] (1 - t) + g[i0 + 1] t (clamped flat beyond the outer tile centres)."""
-    pos = np.clip((np.arange(n_out) + 0.5) / block - 0.5, 0.0, max(n_in - 1, 0))
-    i0 = np.minimum(np.floor(pos).astype(np.intp), max(n_in - 2, 0))
-    t = (pos - i0).astype(np.float32) if n_in > 1 else np.zeros(n_out, np.float32)
-    return i0, t
-
-
-def background(
-    image_k: np.ndarray,
-    mask: np.ndarray,
-    *,
-    gsd_m: float | None = None,
-    params: DetectParams = DetectParams(),
-) -> np.ndarray:
-    """Local panel background (H, W) kelvin: two-scale robust median (module docstring)."""
-    h, w = image_k.shape
-    b = params.block_px
-    if gsd_m:
-        window_px = max(params.window_m / gsd_m, 2 * b)
-    else:
-        window_px = params.window_px
-    nb = max(1, round(window_px / b))
-    nb += 1 - nb % 2  # odd, centred
-    ny, nx = -(-h // b), -(-w // b)
-    # each tile's median from every other pixel of every other row (a quarter of them: the
-    # tile's level is as well known from 64 panel pixels as from 256, at a quarter of the sort)
-    s = 2 if b % 2 == 0 and b >= 8 else 1
-    bs = b // s
-    sub, msk = image_k[::s, ::s], mask[::s, ::s]
-    if sub.shape != (ny * bs, nx * bs):  # tiles cut by the border: padded (as not panel)
-        img = np.zeros((ny * bs, nx * bs), dtype=np.float32)
-        img[: sub.shape[0], : sub.shape[1]] = sub
-        pad = np.zeros((ny * bs, nx * bs), dtype=bool)
-        pad[: sub.shape[0], : sub.shape[1]] = msk
-        sub, msk = img, pad
-    # (the strided views split into tiles as they are: one copy each, by the last reshape)
-    tiles = sub.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
-    tmask = msk.reshape(ny, bs, nx, bs).transpose(0, 2, 1, 3).reshape(ny, nx, bs * bs)
-    first = _block_medians(tiles, tmask, int(params.block_min_fraction * bs * bs))
-    good = np.isfinite(first)
-    if not good.any():
-        vals = image_k[mask] if mask.any() else image_k.ravel()
-        return np.full((h, w), float(np.median(vals)), dtype=np.float32)
-    # the window keeps its full size at the image border, shifted inwards: a window cut by
-    # the border (a quarter of it in a corner) is dominated by a hot module lying there,
-    # which then raised its own background and split into a hot blob and a faint "halo"
-    wy, wx = min(nb, ny), min(nb, nx)
-    win = np.lib.stride_tricks.sliding_window_view(first, (wy, wx))
-    iy = np.clip(np.arange(ny) - wy // 2, 0, ny - wy)
-    ix = np.clip(np.arange(nx) - wx // 2, 0, nx - wx)
-    # the windows shifted inwards repeat near the border (half a window of tiles share one):
-    # each distinct window's median once (a third of them at 640 x 512), then spread out
-    uy, iy = np.unique(iy, return_inverse=True)
-    ux, ix = np.unique(ix, return_inverse=True)
-    win = win[np.ix_(uy, ux)].reshape(len(uy), len(ux), wy * wx)
-    second = _block_medians(win, np.isfinite(win), 1)[iy][:, ix]
-    holes = ~np.isfinite(second)
-    if holes.any():  # no panel tile within a window: nearest tile that has one
-        idx = ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
-        second = second[idx[0], idx[1]]
-    # separable bilinear interpolation (no BLAS: its threads contend on a busy machine)
-    g = second.astype(np.float32)
-    if nx > 1:
-        i0, t = _lerp_index(w, nx, b)
-        g = g[:, i0] * (1 - t) + g[:, i0 + 1] * t
-    else:
-        g = np.repeat(g, w, axis=1)
-    if ny > 1:
-        j0, s = _lerp_index(h, ny, b)
-        out = g[j0]  # rows gathered (copies), then blended in place: two image-sized arrays
-        out *= (1 - s)[:, None]
-        below = g[j0 + 1]
-        below *= s[:, None]
-        out += below
-        return out
-    return np.repeat(g, h, axis=0)
-
-
-def _box(a: np.ndarray, k: int) -> np.ndarray:
-    """Mean over a k x k box (edges repeated), by shifted sums: several times faster than
-    ndimage.uniform_filter on float32 images. The edge is padded by hand (np.pad's own cost
-    was a fifth of the whole); the sums are added in the same order as ever (same bits)."""
-    if k <= 1:
-        return a
-    h, w = a.shape
-    r = k // 2
-    p = np.empty((h + 2 * r, w + 2 * r), dtype=a.dtype)
-    p[r : r + h, r : r + w] = a
-    p[:r, r : r + w] = a[:1]
-    p[r + h :, r : r + w] = a[-1:]
-    p[:, :r] = p[:, r : r + 1]
-    p[:, r + w :] = p[:, r + w - 1 : r + w]
-    rows = p[:h] + p[1 : 1 + h]
-    for i in range(2, k):
-        rows += p[i : i + h]
-    out = rows[:, :w] + rows[:, 1 : 1 + w]
-    for j in range(2, k):
-        out += rows[:, j : j + w]
-    out *= np.float32(1.0 / (k * k))
-    return out
 
 
 def _ring_level(
@@ -238,7 +83,7 @@ def _ring_level(
     inner = ndimage.binary_dilation(blob, _EIGHT, iterations=r0)
     ring = outer & ~inner & free[v0:v1, u0:u1]
     vals = resid[v0:v1, u0:u1][ring]
-    return float(np.median(vals)) if len(vals) >= params.min_area_px else 0.0
+    return float(median(vals, overwrite=True)) if len(vals) >= params.min_area_px else 0.0
 
 
 def _split(
@@ -262,7 +107,7 @@ def _split(
             continue
         blob = part & (smooth >= params.area_fraction * vals.max())
         out.append(blob)
-        if depth > 1 and part.sum() - blob.sum() >= 2 * params.min_area_px:
+        if depth > 1 and np.count_nonzero(part) - np.count_nonzero(blob) >= 2 * params.min_area_px:
             out.extend(_split(part, blob, smooth, seed_t, params, depth - 1))
     return out
 
@@ -289,21 +134,26 @@ def detect(
     mask = panel_mask(image_k, params) if mask is None else mask
     if mask.shape != image_k.shape:
         raise ImageError(f"the panel mask is {mask.shape}, the image {image_k.shape}")
-    if mask.sum() < params.min_area_px:
+    if np.count_nonzero(mask) < params.min_area_px:
         return []
     bg = background(image_k, mask, gsd_m=gsd_m, params=params)
-    resid = np.subtract(image_k, bg, out=np.zeros_like(bg), where=mask)  # 0 off the panel
-    smooth = _box(resid, params.smooth_px)
+    # the residual, 0 off the panel, written into the middle of the box filter's padded input
+    r = params.smooth_px // 2
+    padded = np.zeros((h + 2 * r, w + 2 * r), dtype=np.float32)
+    resid = padded[r : r + h, r : r + w]
+    np.subtract(image_k, bg, out=resid, where=mask)
+    smooth = _box_padded(padded, params.smooth_px) if r else resid
     # the robust levels from every st-th pixel of every st-th row: ~20,000 panel pixels of a
     # 640 x 512 image are plenty for a median, and four medians of all of them cost 3 ms
     st = 4 if min(h, w) >= 256 else 2
     sample = smooth[::st, ::st][mask[::st, ::st]]
-    med = float(np.median(sample))
-    sigma = 1.4826 * float(np.median(np.abs(sample - med))) or 1e-3
+    med = float(median(sample, overwrite=True))  # (gcs.payload.fastmedian: np.median, 3x faster)
+    sigma = 1.4826 * float(median(np.abs(sample - med), overwrite=True)) or 1e-3
     # pixel-scale noise of the smoothed residual, from what the smoothing took out
     k2 = params.smooth_px**2
     fine = (resid[::st, ::st] - smooth[::st, ::st])[mask[::st, ::st]] if k2 > 1 else sample
-    noise = 1.4826 * float(np.median(np.abs(fine - np.median(fine)))) / math.sqrt(max(k2 - 1, 1))
+    spread = median(np.abs(fine - median(fine, overwrite=True)), overwrite=True)
+    noise = 1.4826 * float(spread) / math.sqrt(max(k2 - 1, 1))
     strong_t = max(params.seed_sigma * sigma, params.seed_min_k)
     local_t = max(params.local_sigma * noise, params.local_min_k)
     seed_t = min(strong_t, local_t)
@@ -312,25 +162,31 @@ def detect(
     seeds = (smooth > seed_t) & grow
     if not seeds.any():  # nothing to grow from: no need to label the components (~2 ms)
         return []
-    labels, n = ndimage.label(grow, structure=_EIGHT)
+    # the grown pixels (a few per cent of the image), in raster order, and their bounding box:
+    # the components are labelled in that box only (a third of the image less, typically:
+    # ndimage.label numbers them in raster order, the same numbers as in the whole image)
+    vv, uu = np.divmod(np.flatnonzero(grow), w)
+    v0, v1, u0, u1 = int(vv[0]), int(vv[-1]) + 1, int(uu.min()), int(uu.max()) + 1
+    box = (slice(v0, v1), slice(u0, u1))
+    labels, n = ndimage.label(grow[box], structure=_EIGHT)  # box coordinates
     seeded = np.zeros(n + 1, dtype=bool)
-    seeded[labels[seeds]] = True
+    seeded[labels[seeds[box]]] = True
     seeded[0] = False
     if not seeded.any():
         return []
-    # the pixels of the seeded components, in raster order: of the grown pixels only (a few
-    # per cent of the image), not a lookup of every label of the image
-    flat = np.flatnonzero(labels)
-    lab = labels.ravel()[flat]
+    # the pixels of the seeded components, not a lookup of every label of the image
+    lab = labels[vv - v0, uu - u0]
     sel = seeded[lab]
-    flat, lab = flat[sel], lab[sel]
-    vv, uu = np.divmod(flat, w)
+    vv, uu, lab = vv[sel], uu[sel], lab[sel]
     sm = smooth[vv, uu]
     peak = np.full(n + 1, -np.inf)
     np.maximum.at(peak, lab, sm)
     keep = sm >= params.area_fraction * peak[lab]  # the blob: at least half its peak
     edge = np.zeros(n + 1, dtype=bool)  # the grown component reaches the image border
-    edge[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
+    sides = [labels[0]] * (v0 == 0) + [labels[-1]] * (v1 == h)
+    sides += [labels[:, 0]] * (u0 == 0) + [labels[:, -1]] * (u1 == w)
+    if sides:
+        edge[np.concatenate(sides)] = True
     grown = np.bincount(lab, minlength=n + 1)
     kept = np.bincount(lab[keep], minlength=n + 1)
     nested = np.flatnonzero(grown - kept >= 2 * params.min_area_px)
@@ -349,7 +205,11 @@ def detect(
         extra_v, extra_u, extra_l, extra_p, extra_e = [], [], [], [], []
         for k in nested:
             sl = (slice(int(gv0[k]), int(gv1[k])), slice(int(gu0[k]), int(gu1[k])))
-            comp = labels[sl] == k
+            in_box = (
+                slice(sl[0].start - v0, sl[0].stop - v0),
+                slice(sl[1].start - u0, sl[1].stop - u0),
+            )
+            comp = labels[in_box] == k
             core = np.zeros_like(comp)
             sel = lab == k
             core[vv[sel] - sl[0].start, uu[sel] - sl[1].start] = True
