@@ -39,6 +39,8 @@ __all__ = ["MASK_SUFFIX", "Obs", "Rays", "bin_samples", "image_samples", "mask_s
 
 @dataclass
 class Obs:
+    """One image's observation: its panel mask binned on the fine grid at the reported pose."""
+
     raster: np.ndarray  # (ny, nx) mean of +1/-1 samples, 0 where none
     i0: int  # grid cell of raster[0, 0] (fine grid)
     j0: int

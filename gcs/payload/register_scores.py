@@ -157,6 +157,8 @@ def vertex(y0: float, y1: float, y2: float) -> float:
 
 
 def subcell(s: np.ndarray, a: int, b: int) -> tuple[float, float]:
+    """Sub-cell offsets (rows, columns; within +-0.5 cell) of the peak [a, b] of the score
+    surface ``s``: a parabola through its neighbours along each axis (0 at an edge)."""
     ny, nx = s.shape
     da = vertex(s[a - 1, b], s[a, b], s[a + 1, b]) if 0 < a < ny - 1 else 0.0
     db = vertex(s[a, b - 1], s[a, b], s[a, b + 1]) if 0 < b < nx - 1 else 0.0
