@@ -281,6 +281,11 @@ def inspect_mission(
         at = {r["id"]: (float(x), float(y)) for r, x, y in zip(seen, xs, ys, strict=True)}
         found, screening = screen(found, fps, lay, sp, reject=as_built, positions=at)
         screening["layout"] = lay.source
+        if as_built:  # the module each view saw a kept finding on (gcs.payload.module_seen)
+            from gcs.payload.module_seen import seen_modules
+
+            found, voted = seen_modules(found, {r["id"]: r for r in placed}, cams, lay)
+            screening.update(voted)
     # the mission's whole analysis after the images' own (registration, merge, screening):
     # this thread's CPU per image
     mission_cpu_ms = (time.thread_time() - c0) * 1e3 / max(len(usable), 1)
@@ -375,7 +380,8 @@ async def finish_mission(
             out["mission_cpu_ms"]),
         "layout": None if out["layout"] is None else out["layout"].source,
         "rejected": None if screening is None else {
-            k: screening[k] for k in ("candidates", "off_module", "inconsistent", "one_sided")},
+            k: screening.get(k, 0) for k in ("candidates", "off_module", "inconsistent",
+                                             "one_sided", "module_voted", "module_renamed")},
     }  # fmt: skip
     return {"findings": stored, "coverage": coverage, "summary": summary}
 
