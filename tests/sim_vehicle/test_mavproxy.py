@@ -45,9 +45,10 @@ class Console:
             [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--no-state",
              "--default-modules=wp,cmdlong,param,mode"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            text=True, bufsize=1, cwd=tmp,
+            text=True, bufsize=1, cwd=tmp, env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )  # fmt: skip
         self.lines: list[str] = []
+        self.seen: list[str] = []  # every line, for the failure message
 
     def wait_for(self, text: str, timeout: float) -> str | None:
         deadline = time.monotonic() + timeout
@@ -62,6 +63,7 @@ class Console:
                 if not line:
                     return None
                 self.lines.append(line.rstrip())
+                self.seen.append(line.rstrip())
         return None
 
     def send(self, cmd: str) -> None:
@@ -91,12 +93,16 @@ def test_mavproxy_wp_load_list_round_trip(tmp_path):
     try:
         assert mp.wait_for("online system 1", 30), "MAVProxy never saw the vehicle"
         mp.send(f"wp load {src}")
-        ack = mp.wait_for("Got MISSION_ACK", 20)
-        assert ack is not None and "ACCEPTED" in ack
+        # MAVProxy does not always print the ACK it got: in one run of five to eight here its
+        # tlog holds the vehicle's MISSION_ACK ACCEPTED 1 ms after the last item, but neither
+        # "Sent all 8 waypoints" nor "Got MISSION_ACK" reaches its console. The list read back
+        # below is the proof (the vehicle keeps an uploaded list only when it accepted it)
+        ack = mp.wait_for("Got MISSION_ACK", 10)
+        assert ack is None or "ACCEPTED" in ack, "\n".join(mp.seen[-40:])
         mp.send("wp list")
-        assert mp.wait_for("Requesting 8 waypoints", 10)
+        assert mp.wait_for("Requesting 8 waypoints", 10), "\n".join(mp.seen[-40:])
         mp.send(f"wp save {back}")
-        assert mp.wait_for("Saved 8 waypoints", 20)
+        assert mp.wait_for("Saved 8 waypoints", 20), "\n".join(mp.seen[-40:])
     finally:
         mp.stop()
         sim.stop()
